@@ -1,0 +1,44 @@
+# suspension_ocp: the two commands of the README, and a few more.
+#   make reproduce   create .venv, install, run the paper's study -> results/
+#   make test        create .venv, install with test extras, run the tests
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+PYTEST_WORKERS ?= 2
+
+.PHONY: reproduce test test-slow test-notebooks bench lint clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+
+$(VENV)/.installed-core: $(PY) pyproject.toml
+	$(PY) -m pip install --quiet -e .
+	@touch $@
+
+$(VENV)/.installed-test: $(PY) pyproject.toml
+	$(PY) -m pip install --quiet -e '.[test,notebooks]'
+	@touch $@ $(VENV)/.installed-core
+
+reproduce: $(VENV)/.installed-core
+	$(VENV)/bin/suspension-ocp reproduce --out results
+
+test: $(VENV)/.installed-test
+	$(PY) -m pytest -m "not slow and not notebooks" -n $(PYTEST_WORKERS) -q
+
+# pytest exits 5 when a marker selects no test: that is not a failure here.
+test-slow: $(VENV)/.installed-test
+	$(PY) -m pytest -m "slow" -n $(PYTEST_WORKERS) -q || [ $$? -eq 5 ]
+
+test-notebooks: $(VENV)/.installed-test
+	$(PY) -m pytest -m notebooks -q || [ $$? -eq 5 ]
+
+bench: $(VENV)/.installed-test
+	$(PY) benchmarks/simulation.py
+	$(PY) benchmarks/tuning.py
+
+lint: $(VENV)/.installed-test
+	$(VENV)/bin/ruff check suspension_ocp tests benchmarks
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

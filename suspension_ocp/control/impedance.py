@@ -1,0 +1,363 @@
+"""Position-based impedance control of section 3.2(1), equations (35)-(38).
+
+The impedance model (35), with the printed typo fixed (the paper writes
+``k_d dz_sd``; the stiffness multiplies the displacement, see NOTES)::
+
+    m_d ddz_sd + c_d dz_sd + k_d z_sd = F_dl                         (35)
+
+turns the wheel dynamic load ``F_dl`` (7) into ``z_sd``, the desired
+displacement correction of the sprung mass, which the fuzzy-PID position
+loop then tracks. In the Laplace domain (36)
+``F_dl(s) = (m_d s^2 + c_d s + k_d) z_sd(s)``, so
+
+- ``Z_sd(s) / F_dl(s) = 1 / (m_d s^2 + c_d s + k_d)`` (:func:`impedance_transfer`),
+  a second-order low-pass with natural frequency ``omega_n = sqrt(k_d / m_d)``,
+  damping ratio ``zeta = c_d / (2 sqrt(k_d m_d))`` and DC gain ``1 / k_d``;
+- ``H(s) = F_dl(s) / (s^2 z_sd(s)) = (m_d s^2 + c_d s + k_d) / s^2`` (37), the
+  load per unit of desired body acceleration, whose magnitude is (38)
+  (:func:`impedance_magnitude`).
+
+``F_dl`` follows the plant's sign: ``k_t (z_u - z_r) + c_t (dz_u - dz_r)``,
+positive when the tire extends (the contact force drops).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, ClassVar
+
+import casadi as ca
+import numpy as np
+from scipy.signal import cont2discrete
+
+from ..exceptions import ControllerError, ParameterError
+from ..models.linear import _strip_unit
+from ..models.plant import Plant
+from ..params import GRAVITY, ParamsBase, VehicleParams, quantity
+from .base import Controller, check_period, make_controller
+
+__all__ = [
+    "ImpedanceParams",
+    "Z_SD",
+    "impedance_transfer",
+    "impedance_magnitude",
+    "impedance_filter",
+    "impedance_controller",
+    "select_impedance",
+    "passive_body_mode_hz",
+]
+
+Z_SD = "z_sd [m]"
+"""Command label of the impedance controller: desired sprung-mass displacement correction."""
+
+_SRC = "section 3.2(1), equation (35); chosen by select_impedance() unless given"
+
+
+@dataclasses.dataclass(frozen=True)
+class ImpedanceParams(ParamsBase):
+    """Target impedance of (35): inertia ``m_d``, damping ``c_d``, stiffness ``k_d``.
+
+    All three are strictly positive: ``k_d > 0`` keeps the DC gain ``1 / k_d``
+    finite (a bounded correction for a sustained load), ``c_d > 0`` makes the
+    filter asymptotically stable.
+    """
+
+    toml_table: ClassVar[str] = "impedance"
+
+    target_mass: float = quantity("kg", _SRC + ": m_d")
+    """m_d, ideal target inertia (kg)."""
+    target_damping: float = quantity("N s/m", _SRC + ": c_d")
+    """c_d, ideal target damping (N s/m)."""
+    target_stiffness: float = quantity("N/m", _SRC + ": k_d")
+    """k_d, ideal target stiffness (N/m)."""
+
+    @property
+    def m_d(self) -> float:
+        """Target inertia m_d (kg)."""
+        return self.target_mass
+
+    @property
+    def c_d(self) -> float:
+        """Target damping c_d (N s/m)."""
+        return self.target_damping
+
+    @property
+    def k_d(self) -> float:
+        """Target stiffness k_d (N/m)."""
+        return self.target_stiffness
+
+    @property
+    def natural_frequency(self) -> float:
+        """``omega_n = sqrt(k_d / m_d)`` (rad/s)."""
+        return math.sqrt(self.k_d / self.m_d)
+
+    @property
+    def damping_ratio(self) -> float:
+        """``zeta = c_d / (2 sqrt(k_d m_d))`` (dimensionless)."""
+        return self.c_d / (2.0 * math.sqrt(self.k_d * self.m_d))
+
+    @classmethod
+    def default(cls) -> ImpedanceParams:
+        """The parameters :func:`select_impedance` picks for the paper's vehicle.
+
+        Body mode of the passive Table 4 vehicle, peak dynamic load equal to
+        the static wheel load ``(m_s + m_u) g`` (the paper's no-lift-off
+        assumption), correction up to half the +/-110 mm travel.
+        """
+        v = VehicleParams.paper()
+        params, _ = select_impedance(
+            body_mode_hz=passive_body_mode_hz(v),
+            peak_dynamic_load=(v.sprung_mass + v.unsprung_mass) * GRAVITY,
+            max_correction=0.5 * v.travel_limit,
+        )
+        return params
+
+
+def impedance_transfer(params: ImpedanceParams) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of ``Z_sd(s) / F_dl(s) = 1 / (m_d s^2 + c_d s + k_d)``.
+
+    Returns
+    -------
+    num, den : ndarray
+        Polynomial coefficients in descending powers of ``s`` (``num = [1]``,
+        ``den = [m_d, c_d, k_d]``), in m/N.
+    """
+    _check_params(params)
+    return np.array([1.0]), np.array([params.m_d, params.c_d, params.k_d])
+
+
+def impedance_magnitude(omega: Any, params: ImpedanceParams) -> np.ndarray:
+    """``|H(j omega)|`` of (38): ``[(m_d omega^2 - k_d)^2 + c_d^2 omega^2]^(1/2) / omega^2``.
+
+    Parameters
+    ----------
+    omega : float or array_like
+        Angular frequency (rad/s), ``>= 0``; ``omega = 0`` gives ``inf``.
+    params : ImpedanceParams
+
+    Returns
+    -------
+    ndarray
+        Dynamic load per unit of desired body acceleration (N s^2/m = kg).
+    """
+    _check_params(params)
+    w = np.asarray(omega, dtype=float)
+    if not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ParameterError(f"omega must be finite and >= 0 rad/s; got {omega!r}")
+    num = np.sqrt((params.m_d * w**2 - params.k_d) ** 2 + (params.c_d * w) ** 2)
+    with np.errstate(divide="ignore"):
+        return np.where(w > 0, num / np.where(w > 0, w, 1.0) ** 2, np.inf)
+
+
+def impedance_filter(params: ImpedanceParams, *, period: float) -> ca.Function:
+    """Exact ZOH discretisation of (35) as a CasADi Function.
+
+    State ``x = [z_sd (m), dz_sd (m/s)]``; continuous model
+    ``dx = [[0, 1], [-k_d/m_d, -c_d/m_d]] x + [0, 1/m_d] F_dl``. With ``F_dl``
+    held over the period (scipy ``cont2discrete``, ``"zoh"``)::
+
+        x_{k+1} = Ad x_k + Bd F_dl,k,    z_sd,k = x_k[0]
+
+    The output is the state at the sample (no feedthrough), so the steady
+    gain is exactly ``1 / k_d``.
+
+    Parameters
+    ----------
+    params : ImpedanceParams
+    period : float
+        Sampling period (s).
+
+    Returns
+    -------
+    casadi.Function
+        ``impedance_filter(x[2], F_dl) -> (x_next[2], z_sd)``.
+    """
+    _check_params(params)
+    period = check_period(period)
+    Ad, Bd = _discretise(params, period)
+    x = ca.SX.sym("x", 2)
+    f = ca.SX.sym("F_dl")
+    x_next = ca.mtimes(ca.DM(Ad), x) + ca.DM(Bd) * f
+    return ca.Function(
+        "impedance_filter", [x, f], [x_next, x[0]], ["x", "F_dl"], ["x_next", "z_sd"]
+    )
+
+
+def impedance_controller(
+    plant: Plant,
+    params: ImpedanceParams,
+    *,
+    period: float,
+    input: str = "dynamic_tire_load",
+) -> Controller:
+    """Outer impedance block: measured ``F_dl`` -> desired correction ``z_sd``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant it runs on; ``input`` names one of its outputs.
+    params : ImpedanceParams
+    period : float
+        Sampling period (s).
+    input : str
+        Plant output used as ``F_dl`` (N), default the dynamic tire load (7);
+        its equilibrium value is subtracted.
+
+    Returns
+    -------
+    Controller
+        State ``[z_sd, dz_sd]``; command ``"z_sd [m]"``; aux the ``F_dl`` used.
+    """
+    _check_params(params)
+    period = check_period(period)
+    try:
+        i = plant.output_index(input)
+    except ValueError:
+        valid = ", ".join(_strip_unit(s) for s in plant.output_names)
+        raise ControllerError(
+            f"input: plant {plant.name!r} has no output {input!r}; valid outputs are: {valid}"
+        ) from None
+    filt = impedance_filter(params, period=period)
+    w0 = np.zeros(len(plant.disturbance_names))
+    y_eq = np.array(plant.outputs(plant.x_eq, plant.u_eq, w0), dtype=float).ravel()
+    xc = ca.SX.sym("xc", 2)
+    y = ca.SX.sym("y", len(plant.output_names))
+    f_dl = y[i] - y_eq[i]
+    x_next, z_sd = filt(xc, f_dl)
+    return make_controller(
+        "impedance",
+        xc=xc,
+        y=y,
+        r=ca.SX.sym("r", 0),
+        xc_next=x_next,
+        u=z_sd,
+        aux=[f_dl],
+        x0=np.zeros(2),
+        period=period,
+        measurement_names=plant.output_names,
+        command_names=(Z_SD,),
+        state_names=("z_sd [m]", "dz_sd [m/s]"),
+        aux_names=(f"impedance_input.{plant.output_names[i]}",),
+        settings={"impedance": params.to_dict(), "input": plant.output_names[i]},
+    )
+
+
+def select_impedance(
+    *,
+    body_mode_hz: float,
+    peak_dynamic_load: float,
+    max_correction: float,
+    frequency_ratio: float = 0.2,
+    damping_ratio: float = 1.0,
+) -> tuple[ImpedanceParams, str]:
+    """Pick ``m_d``, ``c_d``, ``k_d`` by the rules of section 3.2(1).
+
+    The rules and how each is made concrete:
+
+    1. ``k_d`` "minimised within the allowable range of system design": the
+       static correction for a load ``F`` is ``F / k_d``, so the smallest
+       admissible stiffness keeps the correction for the largest expected load
+       within the allowed range: ``k_d = peak_dynamic_load / max_correction``.
+    2. ``omega_n = sqrt(k_d / m_d)`` well below the body mode, so that the
+       correction does not couple with the sprung/unsprung resonances:
+       ``omega_n = frequency_ratio * 2 pi body_mode_hz``, hence
+       ``m_d = k_d / omega_n^2``. At the body mode the filter passes
+       ``~frequency_ratio^2`` of its DC gain.
+    3. ``c_d`` "maximised" for a well-damped transient:
+       ``c_d = 2 zeta sqrt(k_d m_d)`` with ``zeta = damping_ratio >= 0.7``.
+       For ``zeta >= 1/sqrt(2)`` the magnitude of ``1/(m_d s^2 + c_d s + k_d)``
+       has no resonant peak (it never exceeds ``1/k_d``), and for ``zeta >= 1``
+       the step response does not overshoot, so rule 1's bound holds in
+       transients too. The default ``zeta = 1`` (critical damping) is the
+       fastest response without overshoot.
+
+    Parameters
+    ----------
+    body_mode_hz : float
+        Body (sprung-mass) natural frequency (Hz), ``> 0``; e.g.
+        :func:`passive_body_mode_hz`.
+    peak_dynamic_load : float
+        Largest expected ``|F_dl|`` (N), ``> 0``; the paper's assumption that the
+        tire never lifts bounds it by the static wheel load.
+    max_correction : float
+        Largest allowed ``|z_sd|`` (m), ``> 0``; a fraction of the travel limit.
+    frequency_ratio : float
+        ``omega_n / omega_body`` in ``(0, 0.5]``.
+    damping_ratio : float
+        ``zeta >= 0.7``.
+
+    Returns
+    -------
+    params : ImpedanceParams
+    reasoning : str
+        The three choices with their numbers.
+    """
+    f_b = _positive("body_mode_hz (Hz)", body_mode_hz)
+    load = _positive("peak_dynamic_load (N)", peak_dynamic_load)
+    z_max = _positive("max_correction (m)", max_correction)
+    ratio = _positive("frequency_ratio", frequency_ratio)
+    if ratio > 0.5:
+        raise ParameterError(
+            f"frequency_ratio = omega_n / omega_body must be in (0, 0.5] so that omega_n "
+            f"is well below the body mode; got {frequency_ratio!r}"
+        )
+    zeta = _positive("damping_ratio", damping_ratio)
+    if zeta < 0.7:
+        raise ParameterError(
+            f"damping_ratio must be >= 0.7 for a well-damped transient (rule for c_d in "
+            f"3.2(1)); got {damping_ratio!r}; build ImpedanceParams directly for others"
+        )
+    k_d = load / z_max
+    omega_n = ratio * 2.0 * math.pi * f_b
+    m_d = k_d / omega_n**2
+    c_d = 2.0 * zeta * math.sqrt(k_d * m_d)
+    params = ImpedanceParams(target_mass=m_d, target_damping=c_d, target_stiffness=k_d)
+    reasoning = (
+        f"k_d = peak load / max correction = {load:.4g} N / {z_max:.4g} m = {k_d:.4g} N/m "
+        "(smallest stiffness keeping the static correction within range); "
+        f"omega_n = {ratio:g} x body mode {f_b:.4g} Hz = {omega_n:.4g} rad/s "
+        f"({omega_n / (2 * math.pi):.4g} Hz), so m_d = k_d / omega_n^2 = {m_d:.4g} kg; "
+        f"c_d = 2 zeta sqrt(k_d m_d) = {c_d:.4g} N s/m with zeta = {zeta:g} "
+        "(no resonant peak, no overshoot for zeta >= 1)."
+    )
+    return params, reasoning
+
+
+def passive_body_mode_hz(vehicle: VehicleParams | None = None) -> float:
+    """Undamped-equivalent frequency of the passive body mode (Hz) of the quarter car.
+
+    The modulus of the lower-frequency pole pair of the linearised passive
+    quarter car (2.52 Hz for Table 4).
+    """
+    from ..models.quarter_car import quarter_car
+
+    poles = quarter_car(vehicle).linearize().poles()
+    osc = poles[np.abs(poles.imag) > 0]
+    pool = osc if osc.size else poles
+    return float(np.min(np.abs(pool)) / (2.0 * math.pi))
+
+
+def _discretise(params: ImpedanceParams, period: float) -> tuple[np.ndarray, np.ndarray]:
+    A = np.array([[0.0, 1.0], [-params.k_d / params.m_d, -params.c_d / params.m_d]])
+    B = np.array([[0.0], [1.0 / params.m_d]])
+    Ad, Bd, *_ = cont2discrete((A, B, np.eye(2), np.zeros((2, 1))), period, method="zoh")
+    return np.asarray(Ad), np.asarray(Bd)
+
+
+def _check_params(params: Any) -> None:
+    if not isinstance(params, ImpedanceParams):
+        raise ParameterError(
+            f"params must be ImpedanceParams; got {type(params).__name__}; build one with "
+            "ImpedanceParams(target_mass=..., target_damping=..., target_stiffness=...) "
+            "or select_impedance()"
+        )
+
+
+def _positive(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ParameterError(f"{name} must be a finite number > 0; got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ParameterError(f"{name} must be finite and > 0; got {value!r}")
+    return v

@@ -1,0 +1,138 @@
+"""The plant object every model builds and the simulator runs.
+
+A :class:`Plant` holds named CasADi Functions, built once::
+
+    dynamics(x, u, w) -> xdot
+    outputs(x, u, w)  -> y
+
+with ``x`` the state, ``u`` the actuator input(s), ``w = [z_r, dz_r]`` the road
+height and velocity, and labels for every signal (units in brackets). The
+Jacobians for linearisation are CasADi Functions too (``jacobians``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..exceptions import SuspensionOCPError
+from .linear import LinearSystem, _index
+
+__all__ = ["Plant", "ROAD_SIGNALS"]
+
+ROAD_SIGNALS = ("road_height [m]", "road_velocity [m/s]")
+"""Disturbance labels shared by every plant: z_r and dz_r."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Plant:
+    """Immutable plant: CasADi dynamics and outputs with signal labels.
+
+    Attributes
+    ----------
+    name : str
+        Short name (``"quarter_car"``, ``"hydraulic_quarter_car"``).
+    dynamics : casadi.Function
+        ``(x, u, w) -> xdot``.
+    outputs : casadi.Function
+        ``(x, u, w) -> y``; these are also the controllers' measurements.
+    state_names, input_names, output_names : tuple of str
+        Signal labels with units.
+    x_eq, u_eq : ndarray
+        Equilibrium state and input on a flat road (the linearisation default).
+    params : mapping
+        The parameter objects the plant was built from (for result metadata).
+    notes : tuple of str
+        Modelling choices a user should know, e.g. departures from the paper.
+    """
+
+    name: str
+    dynamics: ca.Function
+    outputs: ca.Function
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    x_eq: np.ndarray
+    u_eq: np.ndarray
+    params: Mapping[str, Any]
+    notes: tuple[str, ...] = ()
+    disturbance_names: tuple[str, ...] = ROAD_SIGNALS
+    jacobians: ca.Function = dataclasses.field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        x = ca.SX.sym("x", self.n_states)
+        u = ca.SX.sym("u", self.n_inputs)
+        w = ca.SX.sym("w", len(self.disturbance_names))
+        f = self.dynamics(x, u, w)
+        y = self.outputs(x, u, w)
+        jac = ca.Function(
+            "jacobians",
+            [x, u, w],
+            [ca.jacobian(f, x), ca.jacobian(f, u), ca.jacobian(f, w),
+             ca.jacobian(y, x), ca.jacobian(y, u), ca.jacobian(y, w)],
+            ["x", "u", "w"],
+            ["A", "B", "E", "C", "D", "F"],
+        )
+        object.__setattr__(self, "jacobians", jac)
+        object.__setattr__(self, "x_eq", np.asarray(self.x_eq, float).ravel())
+        object.__setattr__(self, "u_eq", np.asarray(self.u_eq, float).ravel())
+
+    @property
+    def n_states(self) -> int:
+        """Number of states."""
+        return len(self.state_names)
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of actuator inputs."""
+        return len(self.input_names)
+
+    def output_index(self, name: str) -> int:
+        """Index of an output by label, with or without its unit."""
+        return _index(self.output_names, name, "output")
+
+    def state_index(self, name: str) -> int:
+        """Index of a state by label, with or without its unit."""
+        return _index(self.state_names, name, "state")
+
+    def linearize(
+        self,
+        x: np.ndarray | None = None,
+        u: np.ndarray | None = None,
+        w: np.ndarray | None = None,
+    ) -> LinearSystem:
+        """Linearise by CasADi Jacobians at ``(x, u, w)`` (default: equilibrium, flat road).
+
+        Returns
+        -------
+        LinearSystem
+            Deviation model about the operating point.
+        """
+        x = self.x_eq if x is None else np.asarray(x, float).ravel()
+        u = self.u_eq if u is None else np.asarray(u, float).ravel()
+        w = np.zeros(len(self.disturbance_names)) if w is None else np.asarray(w, float)
+        if x.size != self.n_states or u.size != self.n_inputs:
+            raise SuspensionOCPError(
+                f"operating point must have {self.n_states} states and {self.n_inputs} "
+                f"inputs; got {x.size} and {u.size}"
+            )
+        mats = [np.array(m, dtype=float) for m in self.jacobians(x, u, w)]
+        return LinearSystem(
+            *mats,
+            state_names=self.state_names,
+            input_names=self.input_names,
+            disturbance_names=self.disturbance_names,
+            output_names=self.output_names,
+        )
+
+    def evaluate_outputs(
+        self, x: np.ndarray, u: np.ndarray, w: np.ndarray | None = None
+    ) -> dict[str, float]:
+        """Outputs at one point as ``{label_without_unit: value}``."""
+        w = np.zeros(len(self.disturbance_names)) if w is None else w
+        y = np.array(self.outputs(x, u, w)).ravel()
+        return {n.split(" [")[0]: float(v) for n, v in zip(self.output_names, y)}

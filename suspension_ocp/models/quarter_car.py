@@ -1,0 +1,151 @@
+"""The 2-DOF one-sixth vehicle of the paper, equations (1), (2) and (7), in CasADi.
+
+State (3): ``x = [z_s - z_u, z_u - z_r, dz_s, dz_u]``; input: the actuator force
+``F_u`` (N), pushing body and wheel apart (+F_u on the body, -F_u on the
+wheel, equation (2)); disturbance ``w = [z_r, dz_r]``. All coordinates are
+deviations from static equilibrium, so gravity does not appear.
+
+The state matrices are derived from the equations of motion by CasADi
+Jacobians, tire damping ``c_t`` included. The matrices printed in the paper
+after (4)-(6) differ: they drop ``c_t`` everywhere, drop ``c_s`` from
+``A_as`` and print ``+k_t/m_u`` in ``A_ps`` (the tire spring pulls the wheel
+towards the road, so the sign is negative). ``paper_printed_matrices`` returns
+the printed versions so that tests can show the difference.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..params import VehicleParams
+from .plant import Plant
+
+__all__ = [
+    "QUARTER_CAR_STATES",
+    "QUARTER_CAR_OUTPUTS",
+    "quarter_car",
+    "suspension_forces",
+    "paper_printed_matrices",
+]
+
+QUARTER_CAR_STATES = (
+    "suspension_deflection [m]",
+    "tire_deflection [m]",
+    "body_velocity [m/s]",
+    "wheel_velocity [m/s]",
+)
+"""State (3): z_s - z_u, z_u - z_r, dz_s, dz_u."""
+
+QUARTER_CAR_OUTPUTS = (
+    "body_accel [m/s^2]",
+    "suspension_deflection [m]",
+    "tire_deflection [m]",
+    "dynamic_tire_load [N]",
+    "wheel_velocity [m/s]",
+    "body_velocity [m/s]",
+    "body_displacement [m]",
+    "wheel_displacement [m]",
+    "actuator_force [N]",
+)
+"""Outputs of every quarter-car-based plant, in this order, first."""
+
+
+def suspension_forces(vehicle: VehicleParams, x, w):
+    """Suspension and tire forces of (2) and (7) for state ``x`` and road ``w``.
+
+    Returns
+    -------
+    f_susp : expression
+        ``k_s (z_s - z_u) + c_s (dz_s - dz_u)`` (N), positive in extension,
+        when it pulls the body down and the wheel up.
+    f_dl : expression
+        Wheel dynamic load (7): ``k_t (z_u - z_r) + c_t (dz_u - dz_r)`` (N),
+        positive when the tire extends (the contact force drops).
+    """
+    v = vehicle
+    f_susp = v.suspension_stiffness * x[0] + v.suspension_damping * (x[2] - x[3])
+    f_dl = v.tire_stiffness * x[1] + v.tire_damping * (x[3] - w[1])
+    return f_susp, f_dl
+
+
+def _accelerations(vehicle: VehicleParams, x, force, w):
+    f_susp, f_dl = suspension_forces(vehicle, x, w)
+    ddz_s = (-f_susp + force) / vehicle.sprung_mass
+    ddz_u = (f_susp - force - f_dl) / vehicle.unsprung_mass
+    return ddz_s, ddz_u, f_dl
+
+
+def quarter_car_expressions(vehicle: VehicleParams, x, force, w):
+    """Symbolic ``xdot`` and output list of the quarter car for actuator ``force``.
+
+    Shared by :func:`quarter_car` and the hydraulic coupled plant, so both
+    have the same mechanics and the same first outputs.
+    """
+    ddz_s, ddz_u, f_dl = _accelerations(vehicle, x, force, w)
+    xdot = ca.vertcat(x[2] - x[3], x[3] - w[1], ddz_s, ddz_u)
+    z_u = x[1] + w[0]
+    z_s = x[0] + z_u
+    y = [ddz_s, x[0], x[1], f_dl, x[3], x[2], z_s, z_u, force]
+    return xdot, y
+
+
+def quarter_car(vehicle: VehicleParams | None = None) -> Plant:
+    """The active quarter car (2) with an ideal force actuator.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams, optional
+        Defaults to the paper's Table 4.
+
+    Returns
+    -------
+    Plant
+        Input ``actuator_force [N]``; with zero input it is the passive
+        suspension (1).
+    """
+    vehicle = VehicleParams.paper() if vehicle is None else vehicle
+    x = ca.SX.sym("x", 4)
+    u = ca.SX.sym("u", 1)
+    w = ca.SX.sym("w", 2)
+    xdot, y = quarter_car_expressions(vehicle, x, u[0], w)
+    return Plant(
+        name="quarter_car",
+        dynamics=ca.Function("dynamics", [x, u, w], [xdot], ["x", "u", "w"], ["xdot"]),
+        outputs=ca.Function("outputs", [x, u, w], [ca.vertcat(*y)], ["x", "u", "w"], ["y"]),
+        state_names=QUARTER_CAR_STATES,
+        input_names=("actuator_force [N]",),
+        output_names=QUARTER_CAR_OUTPUTS,
+        x_eq=np.zeros(4),
+        u_eq=np.zeros(1),
+        params={"vehicle": vehicle},
+        notes=(
+            "state matrices derived from equations (1)-(2) with tire damping c_t; "
+            "the paper's printed A_ps/A_as omit c_t (and c_s in A_as) and print +k_t/m_u",
+        ),
+    )
+
+
+def paper_printed_matrices(vehicle: VehicleParams | None = None) -> dict[str, np.ndarray]:
+    """The state matrices as printed after equations (5) and (6), typos included.
+
+    Only for comparison: the project never uses them.
+    """
+    v = VehicleParams.paper() if vehicle is None else vehicle
+    ms, mu, ks, cs, kt = (v.sprung_mass, v.unsprung_mass, v.suspension_stiffness,
+                          v.suspension_damping, v.tire_stiffness)
+    a_ps = np.array([
+        [0, 0, 1, -1],
+        [0, 0, 0, 1],
+        [-ks / ms, 0, -cs / ms, cs / ms],
+        [ks / mu, kt / mu, cs / mu, -cs / mu],
+    ])
+    a_as = np.array([
+        [0, 0, 1, -1],
+        [0, 0, 0, 1],
+        [-ks / ms, 0, 0, 0],
+        [ks / mu, -kt / mu, 0, 0],
+    ])
+    b_as = np.array([[0], [0], [-1 / ms], [1 / mu]])
+    gamma = np.array([[0], [-1], [0], [0]])
+    return {"A_ps": a_ps, "A_as": a_as, "B_as": b_as, "Gamma": gamma}

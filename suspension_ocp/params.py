@@ -1,0 +1,276 @@
+"""Physical parameters as frozen, validated dataclasses with SI units.
+
+Every field carries its unit and source in ``dataclasses.field(metadata=...)``;
+:func:`describe` prints them. Variants come from :func:`dataclasses.replace`,
+which re-runs validation. Parameters load from and save to TOML, one table per
+parameter set (``[vehicle]``, ``[actuator]``), rejecting unknown keys.
+
+The paper's values are the named constructors :meth:`VehicleParams.paper`
+(Table 4).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, ClassVar, Self
+
+import tomli_w
+
+from .exceptions import ParameterError
+
+__all__ = [
+    "GRAVITY",
+    "ParamsBase",
+    "VehicleParams",
+    "quantity",
+    "describe",
+    "load_toml",
+    "write_toml",
+]
+
+GRAVITY = 9.80665
+"""Standard gravity g_n (m/s^2), ISO 80000-3."""
+
+
+def quantity(
+    unit: str,
+    source: str,
+    *,
+    minimum: float | None = 0.0,
+    strict: bool = True,
+    maximum: float | None = None,
+) -> Any:
+    """Declare a physical dataclass field with its unit, source and valid range.
+
+    Parameters
+    ----------
+    unit : str
+        SI unit of the field, e.g. ``"kg"`` or ``"N/m"``.
+    source : str
+        Where the value comes from: the paper's table, or a documented default
+        with its reason.
+    minimum, maximum : float or None
+        Bounds of the valid range; ``None`` means unbounded.
+    strict : bool
+        If True the minimum is excluded (``> minimum``), else included.
+    """
+    return dataclasses.field(
+        metadata={
+            "unit": unit,
+            "source": source,
+            "minimum": minimum,
+            "maximum": maximum,
+            "strict": strict,
+        }
+    )
+
+
+def _range_text(meta: dict[str, Any]) -> str:
+    lo, hi = meta["minimum"], meta["maximum"]
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if meta['strict'] else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"<= {hi:g}")
+    return " and ".join(parts) if parts else "finite"
+
+
+class ParamsBase:
+    """Validation, dict and TOML conversion shared by the parameter dataclasses.
+
+    Subclasses are frozen dataclasses whose fields are declared with
+    :func:`quantity`. ``toml_table`` names their TOML table.
+    """
+
+    toml_table: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            meta = f.metadata
+            if "unit" not in meta:
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(
+                    f"{f.name} must be a number in {meta['unit']}; got {value!r}"
+                )
+            value = float(value)
+            object.__setattr__(self, f.name, value)
+            if not math.isfinite(value):
+                raise ParameterError(
+                    f"{f.name} must be finite ({_range_text(meta)} {meta['unit']}); "
+                    f"got {value!r}"
+                )
+            lo, hi = meta["minimum"], meta["maximum"]
+            bad_lo = lo is not None and (value <= lo if meta["strict"] else value < lo)
+            bad_hi = hi is not None and value > hi
+            if bad_lo or bad_hi:
+                raise ParameterError(
+                    f"{f.name} must be {_range_text(meta)} {meta['unit']}; got {value!r}"
+                )
+        self._check()
+
+    def _check(self) -> None:
+        """Cross-field checks; subclasses override."""
+
+    def to_dict(self) -> dict[str, float]:
+        """Return the parameters as a plain ``{field: value}`` dict (SI units)."""
+        return dataclasses.asdict(self)  # type: ignore[call-overload]
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        """Names of the parameter fields, in declaration order."""
+        return [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, base: Self | None = None) -> Self:
+        """Build from a dict, filling missing keys from ``base`` (default: the paper's).
+
+        Unknown keys raise :class:`ParameterError` listing the valid ones.
+        """
+        if not isinstance(data, dict):
+            raise ParameterError(
+                f"[{cls.toml_table}] must be a table of numbers; got {type(data).__name__}"
+            )
+        valid = cls.field_names()
+        unknown = sorted(set(data) - set(valid))
+        if unknown:
+            raise ParameterError(
+                f"unknown {cls.toml_table} parameter(s) {', '.join(unknown)}; "
+                f"valid keys are: {', '.join(valid)}"
+            )
+        if base is None:
+            base = cls.default()
+        return dataclasses.replace(base, **data)  # type: ignore[type-var]
+
+    @classmethod
+    def default(cls) -> Self:
+        """The default instance (the paper's values where the paper gives them)."""
+        raise NotImplementedError
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Self:
+        """Read the ``[toml_table]`` table of a TOML file (missing keys: defaults)."""
+        tables = load_toml(path)
+        return cls.from_dict(tables.get(cls.toml_table, {}))
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a parameter TOML file into ``{table: {key: value}}``.
+
+    Raises
+    ------
+    ParameterError
+        If the file is missing, is not valid TOML, or has unknown tables.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path} is not valid TOML: {exc}") from None
+    known = {"vehicle", "actuator", "impedance"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ParameterError(
+            f"{path}: unknown table(s) {', '.join(unknown)}; valid tables are: "
+            f"{', '.join(sorted(known))}"
+        )
+    return data
+
+
+def write_toml(path: str | Path, *params: ParamsBase) -> Path:
+    """Write parameter sets to a TOML file, one table each, with units as comments."""
+    path = Path(path)
+    chunks = []
+    for p in params:
+        body = tomli_w.dumps({p.toml_table: p.to_dict()})
+        lines = []
+        for line in body.splitlines():
+            key = line.split("=")[0].strip()
+            unit = _unit_of(type(p), key)
+            lines.append(f"{line}  # {unit}" if unit else line)
+        chunks.append("\n".join(lines))
+    path.write_text("\n\n".join(chunks) + "\n", encoding="utf-8")
+    return path
+
+
+def _unit_of(cls: type, name: str) -> str | None:
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            return f.metadata.get("unit")
+    return None
+
+
+def describe(params: ParamsBase) -> str:
+    """Return a table of every field: name, value, unit and source."""
+    rows = []
+    for f in dataclasses.fields(params):  # type: ignore[arg-type]
+        m = f.metadata
+        rows.append(
+            f"{f.name:<28} {getattr(params, f.name):>12.6g} {m.get('unit', ''):<10} "
+            f"{m.get('source', '')}"
+        )
+    return "\n".join(rows)
+
+
+_T4 = "paper, Table 4"
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleParams(ParamsBase):
+    """One-sixth (quarter-car style) vehicle of the paper, Table 4, in SI units.
+
+    Table 4 prints the stiffnesses as "kN/m" with values 5.8e6 and 1.96e6; they
+    are read as N/m (see docs/paper-reading.md).
+    """
+
+    toml_table: ClassVar[str] = "vehicle"
+
+    sprung_mass: float = quantity("kg", _T4 + ": m_s = 5580")
+    """m_s, sprung (body) mass carried by this wheel station (kg)."""
+    unsprung_mass: float = quantity("kg", _T4 + ": m_u = 460")
+    """m_u, unsprung (wheel, axle) mass (kg)."""
+    suspension_stiffness: float = quantity("N/m", _T4 + ": k_s = 5.8e6 (printed kN/m)")
+    """k_s, suspension spring stiffness (N/m)."""
+    suspension_damping: float = quantity("N s/m", _T4 + ": c_s = 8.7e3", strict=False)
+    """c_s, suspension viscous damping (N s/m)."""
+    tire_stiffness: float = quantity("N/m", _T4 + ": k_t = 1.96e6 (printed kN/m)")
+    """k_t, tire vertical stiffness (N/m)."""
+    tire_damping: float = quantity("N s/m", _T4 + ": c_t = 7.0e3", strict=False)
+    """c_t, tire vertical damping (N s/m)."""
+    travel_limit: float = quantity("m", "paper, section 3.2 assumption (2): +/-110 mm")
+    """Allowed suspension travel either way from static equilibrium (m)."""
+
+    @classmethod
+    def paper(cls) -> VehicleParams:
+        """The paper's vehicle (Table 4) and travel limit (+/-110 mm)."""
+        return cls(
+            sprung_mass=5580.0,
+            unsprung_mass=460.0,
+            suspension_stiffness=5.8e6,
+            suspension_damping=8.7e3,
+            tire_stiffness=1.96e6,
+            tire_damping=7.0e3,
+            travel_limit=0.110,
+        )
+
+    @classmethod
+    def default(cls) -> VehicleParams:
+        return cls.paper()
+
+    @property
+    def static_wheel_load(self) -> float:
+        """(m_s + m_u) g, the static tire load (N)."""
+        return (self.sprung_mass + self.unsprung_mass) * GRAVITY
+
+    @property
+    def sprung_weight(self) -> float:
+        """m_s g, the static load the suspension carries (N)."""
+        return self.sprung_mass * GRAVITY

@@ -1,0 +1,188 @@
+"""The frozen, self-describing result of a simulation."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import SimulationError
+from ..metrics import suspension_metrics
+
+__all__ = ["SimulationResult"]
+
+
+def _strip(label: str) -> str:
+    return label.split(" [")[0].strip()
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationResult:
+    """Time series, labels, metrics and metadata of one closed-loop run.
+
+    All series share ``time`` (s), the plant's integration grid; commands and
+    controller aux signals are held (zero-order) between controller samples.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+    states, outputs, commands, aux : ndarray, shape (N, n)
+    road_height : ndarray, shape (N,)
+        z_r (m) at ``time``.
+    state_names, output_names, command_names, aux_names : tuple of str
+    metrics : dict
+        See :func:`suspension_ocp.metrics.suspension_metrics`.
+    metadata : dict
+        Plant, controller, parameters, road (with seed), step sizes, version.
+    """
+
+    time: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    commands: np.ndarray
+    aux: np.ndarray
+    road_height: np.ndarray
+    state_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    command_names: tuple[str, ...]
+    aux_names: tuple[str, ...]
+    metrics: Mapping[str, Any]
+    metadata: Mapping[str, Any]
+
+    _ARRAYS = ("time", "states", "outputs", "commands", "aux", "road_height")
+    _NAMES = ("state_names", "output_names", "command_names", "aux_names")
+
+    def __post_init__(self) -> None:
+        for name in self._ARRAYS:
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    def _groups(self) -> list[tuple[str, tuple[str, ...], np.ndarray]]:
+        return [
+            ("output", self.output_names, self.outputs),
+            ("state", self.state_names, self.states),
+            ("command", self.command_names, self.commands),
+            ("aux", self.aux_names, self.aux),
+        ]
+
+    @property
+    def labels(self) -> list[str]:
+        """Every signal label, outputs first."""
+        seen: list[str] = []
+        for _, names, _ in self._groups():
+            seen += [n for n in names if n not in seen]
+        return seen + ["road_height [m]"]
+
+    def signal(self, name: str) -> np.ndarray:
+        """One signal by label (with or without unit): outputs, states, commands, aux, road."""
+        if _strip(name) == "road_height":
+            return self.road_height
+        for _, names, data in self._groups():
+            for i, label in enumerate(names):
+                if name == label or name == _strip(label):
+                    return data[:, i]
+        raise SimulationError(
+            f"unknown signal {name!r}; available: {', '.join(_strip(s) for s in self.labels)}"
+        )
+
+    def has_signal(self, name: str) -> bool:
+        """True if :meth:`signal` knows ``name``."""
+        try:
+            self.signal(name)
+        except SimulationError:
+            return False
+        return True
+
+    def metrics_between(self, t_start: float, t_end: float) -> dict[str, Any]:
+        """Recompute the metrics over the window ``t_start <= t < t_end`` (s)."""
+        mask = (self.time >= t_start) & (self.time < t_end)
+        if not mask.any():
+            raise SimulationError(
+                f"window [{t_start}, {t_end}) s holds no sample of a run over "
+                f"[{self.time[0]}, {self.time[-1]}] s"
+            )
+        m = self.metadata
+        sat = self._saturation()
+        return suspension_metrics(
+            body_accel=self.signal("body_accel")[mask],
+            suspension_deflection=self.signal("suspension_deflection")[mask],
+            dynamic_tire_load=self.signal("dynamic_tire_load")[mask],
+            travel_limit=m["travel_limit_m"],
+            static_wheel_load=m["static_wheel_load_N"],
+            actuator_force=self.actuator_force()[mask],
+            saturated=None if sat is None else sat[mask],
+        )
+
+    def actuator_force(self) -> np.ndarray:
+        """Total actuator force (N): the cylinder's, static share included, if modelled."""
+        if self.has_signal("total_actuator_force"):
+            return self.signal("total_actuator_force")
+        return self.signal("actuator_force")
+
+    def _saturation(self) -> np.ndarray | None:
+        cols = [i for i, n in enumerate(self.aux_names) if _strip(n).endswith("saturated")]
+        if not cols:
+            return None
+        return np.max(self.aux[:, cols], axis=1)
+
+    def to_pandas(self) -> Any:
+        """All signals as a ``pandas.DataFrame`` indexed by time (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ImportError(
+                "to_pandas() needs pandas: pip install 'suspension_ocp[pandas]'"
+            ) from exc
+        cols = {label: self.signal(label) for label in self.labels}
+        return pd.DataFrame(cols, index=pd.Index(self.time, name="time [s]"))
+
+    def save(self, path: str | Path) -> Path:
+        """Write arrays and metadata to one ``.npz`` file (metadata as JSON inside)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        meta = {
+            "metrics": dict(self.metrics),
+            "metadata": dict(self.metadata),
+            **{n: list(getattr(self, n)) for n in self._NAMES},
+        }
+        np.savez_compressed(
+            path,
+            **{n: getattr(self, n) for n in self._ARRAYS},
+            meta_json=np.array(json.dumps(meta, default=_json_default)),
+        )
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save`."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            meta = json.loads(str(data["meta_json"]))
+            arrays = {n: data[n] for n in cls._ARRAYS}
+        return cls(
+            **arrays,
+            **{n: tuple(meta[n]) for n in cls._NAMES},
+            metrics=meta["metrics"],
+            metadata=meta["metadata"],
+        )
+
+    def plot(self, signals: tuple[str, ...] | None = None, *, fig: Any = None) -> Any:
+        """Time-series figure (see :func:`suspension_ocp.plotting.plot_time_series`)."""
+        from ..plotting import plot_time_series
+
+        return plot_time_series([self], signals=signals, fig=fig)
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if dataclasses.is_dataclass(obj):
+        return dataclasses.asdict(obj)
+    return str(obj)

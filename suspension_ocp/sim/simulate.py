@@ -1,0 +1,296 @@
+"""One simulator for every plant and controller.
+
+The closed loop is one CasADi graph: a controller-period step (measure,
+controller step, ``n_sub`` fixed RK4 steps of the plant) wrapped with
+``mapaccum`` (:func:`rollout_function`). ``simulate`` evaluates that graph
+over blocks of :data:`BLOCK_PERIODS` periods, carrying the state from block
+to block, because building one ``mapaccum`` costs time linear in its length;
+the whole-run graph is there for gradients, batching and code generation.
+
+Timing: at sample ``k`` the controller sees ``y_k = outputs(x_k, u_{k-1}, w_k)``
+(the measurement taken under the previous command, so there is no algebraic
+loop through the accelerometer), computes ``u_k`` and holds it for one
+period. The road is piecewise linear between plant steps, so its height and
+velocity are exact at every RK4 stage.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections import OrderedDict
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .. import __version__
+from ..control.base import Controller
+from ..exceptions import ControllerError, SimulationError
+from ..metrics import suspension_metrics
+from ..models.plant import Plant
+from .result import SimulationResult
+
+__all__ = ["simulate", "closed_loop_step", "rk4_step", "rollout_function", "BLOCK_PERIODS"]
+
+_CACHE: OrderedDict[tuple, tuple] = OrderedDict()
+_CACHE_SIZE = 32
+
+
+def rk4_step(plant: Plant, dt: float) -> ca.Function:
+    """One classical RK4 step of ``plant`` over ``dt`` with a linear road segment.
+
+    ``(x, u, z) -> x_next`` where ``z = [z_r at step start, dz_r over the step]``.
+    """
+    x = ca.SX.sym("x", plant.n_states)
+    u = ca.SX.sym("u", plant.n_inputs)
+    z = ca.SX.sym("z", 2)
+    f = plant.dynamics
+
+    def w(c: float) -> ca.SX:
+        return ca.vertcat(z[0] + c * dt * z[1], z[1])
+
+    k1 = f(x, u, w(0.0))
+    k2 = f(x + dt / 2 * k1, u, w(0.5))
+    k3 = f(x + dt / 2 * k2, u, w(0.5))
+    k4 = f(x + dt * k3, u, w(1.0))
+    x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("rk4", [x, u, z], [x_next], ["x", "u", "z"], ["x_next"])
+
+
+def closed_loop_step(plant: Plant, controller: Controller, dt: float, n_sub: int) -> ca.Function:
+    """The closed loop over one controller period, as one CasADi Function.
+
+    Inputs ``(xp, xc, u_prev, Z, r)`` with ``Z`` of shape (2, n_sub) (road
+    height at each plant step start and road velocity over it); outputs
+    ``(xp_next, xc_next, u, Y, X, aux)`` with ``Y``, ``X`` of shape
+    (n, n_sub): outputs and states at each plant step start.
+    """
+    step = rk4_step(plant, dt)
+    xp = ca.SX.sym("xp", plant.n_states)
+    xc = ca.SX.sym("xc", controller.n_states)
+    u_prev = ca.SX.sym("u_prev", plant.n_inputs)
+    Z = ca.SX.sym("Z", 2, n_sub)
+    r = ca.SX.sym("r", len(controller.reference_names))
+    y_meas = plant.outputs(xp, u_prev, Z[:, 0])
+    xc_next, u, aux = controller.step(xc, y_meas, r)
+    x = xp
+    ys, xs = [], []
+    for j in range(n_sub):
+        xs.append(x)
+        ys.append(plant.outputs(x, u, Z[:, j]))
+        x = step(x, u, Z[:, j])
+    return ca.Function(
+        "closed_loop_step",
+        [xp, xc, u_prev, Z, r],
+        [x, xc_next, u, ca.horzcat(*ys), ca.horzcat(*xs), aux],
+        ["xp", "xc", "u_prev", "Z", "r"],
+        ["xp_next", "xc_next", "u", "Y", "X", "aux"],
+    )
+
+
+def rollout_function(
+    plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int
+) -> ca.Function:
+    """The closed loop over ``n_periods`` controller periods as one CasADi graph.
+
+    ``(xp0, xc0, u_prev0, Z, R) -> (XP, XC, U, Y, X, AUX)`` built with
+    ``mapaccum`` over :func:`closed_loop_step`; differentiable with respect to
+    every input. Building it costs time linear in ``n_periods`` (about 40 us
+    each), so :func:`simulate` evaluates a block of :data:`BLOCK_PERIODS`
+    periods repeatedly instead of one graph of the whole run.
+    """
+    step = closed_loop_step(plant, controller, dt, n_sub)
+    return step.mapaccum("rollout", n_periods, [0, 1, 2], [0, 1, 2])
+
+
+BLOCK_PERIODS = 1000
+"""Controller periods per roll-out block evaluated by :func:`simulate`."""
+
+
+def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int):
+    key = (id(plant), id(controller), dt, n_sub, n_periods)
+    hit = _CACHE.get(key)
+    if hit is not None and hit[0] is plant and hit[1] is controller:
+        _CACHE.move_to_end(key)
+        return hit[2]
+    fun = rollout_function(plant, controller, dt, n_sub, n_periods)
+    _CACHE[key] = (plant, controller, fun)
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return fun
+
+
+def _check_number(name: str, value: Any, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value <= 0:
+        raise SimulationError(f"{name} must be a finite number of {unit} > 0; got {value!r}")
+    return float(value)
+
+
+def simulate(
+    plant: Plant,
+    controller: Controller,
+    road: Any,
+    *,
+    dt: float = 1e-3,
+    duration: float | None = None,
+    x0: Any = None,
+    reference: Any = None,
+) -> SimulationResult:
+    """Simulate ``controller`` on ``plant`` over ``road``.
+
+    Parameters
+    ----------
+    plant : Plant
+        E.g. :func:`~suspension_ocp.models.quarter_car.quarter_car`.
+    controller : Controller
+        Built for this plant (its measurement labels are the plant's outputs).
+    road : RoadProfile
+        Road height as the vehicle meets it (``.time`` in s, ``.height`` in m).
+    dt : float
+        Fixed RK4 step (s), default 1 ms. The controller period must be an
+        integer multiple of it.
+    duration : float, optional
+        Simulated time (s); default the road's duration. It is rounded down
+        to a whole number of controller periods.
+    x0 : array_like, optional
+        Initial plant state; default the plant's equilibrium.
+    reference : array_like, optional
+        Controller reference, constant (n_r,) or per controller sample
+        (n_ctrl, n_r); default zero.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    dt = _check_number("dt", dt, "seconds")
+    if controller.measurement_names != plant.output_names:
+        raise ControllerError(
+            f"controller {controller.name!r} was built for another plant: its measurements "
+            f"do not match the outputs of {plant.name!r}; build it with this plant"
+        )
+    if len(controller.command_names) != plant.n_inputs:
+        raise ControllerError(
+            f"controller {controller.name!r} commands {len(controller.command_names)} "
+            f"signal(s) but plant {plant.name!r} takes {plant.n_inputs} input(s) "
+            f"({', '.join(plant.input_names)})"
+        )
+    ratio = controller.period / dt
+    n_sub = int(round(ratio))
+    if n_sub < 1 or abs(ratio - n_sub) > 1e-9 * max(1.0, ratio):
+        raise SimulationError(
+            f"controller period {controller.period} s must be an integer multiple of "
+            f"dt = {dt} s; choose dt = period / k"
+        )
+    t_road = np.asarray(road.time, float)
+    z_road = np.asarray(road.height, float)
+    road_end = float(t_road[-1])
+    duration = road_end if duration is None else _check_number("duration", duration, "seconds")
+    if duration > road_end + 1e-9:
+        raise SimulationError(
+            f"duration {duration} s is longer than the road ({road_end} s); generate a "
+            "longer road or shorten the run"
+        )
+    n_ctrl = int(math.floor(duration / controller.period + 1e-9))
+    if n_ctrl < 1:
+        raise SimulationError(
+            f"duration {duration} s is shorter than one controller period "
+            f"({controller.period} s)"
+        )
+    n_plant = n_ctrl * n_sub
+    t_grid = np.arange(n_plant + 1) * dt
+    z = np.interp(t_grid, t_road, z_road)
+    Z = np.vstack([z[:-1], np.diff(z) / dt])
+
+    xp0 = plant.x_eq if x0 is None else np.asarray(x0, float).ravel()
+    if xp0.size != plant.n_states:
+        raise SimulationError(f"x0 must have {plant.n_states} entries; got {xp0.size}")
+    n_r = len(controller.reference_names)
+    if reference is None:
+        R = np.zeros((n_r, n_ctrl))
+    else:
+        ref = np.asarray(reference, float)
+        if ref.ndim <= 1 and ref.size == n_r:
+            R = np.tile(ref.reshape(n_r, 1), (1, n_ctrl))
+        elif ref.shape == (n_ctrl, n_r):
+            R = ref.T
+        else:
+            raise SimulationError(
+                f"reference must have shape ({n_r},) or ({n_ctrl}, {n_r}); got {ref.shape}"
+            )
+
+    block = min(BLOCK_PERIODS, n_ctrl)
+    n_blocks = math.ceil(n_ctrl / block)
+    pad = n_blocks * block - n_ctrl  # extra periods on a flat road, cut off below
+    if pad:
+        Z = np.hstack([Z, np.vstack([np.full(pad * n_sub, z[-1]), np.zeros(pad * n_sub)])])
+        R = np.hstack([R, np.repeat(R[:, -1:], pad, axis=1)])
+    fun = _block(plant, controller, dt, n_sub, block)
+    xp, xc, up = xp0, controller.x0, plant.u_eq
+    chunks: list[tuple[np.ndarray, ...]] = []
+    t0 = _time.perf_counter()
+    for b in range(n_blocks):
+        cols = slice(b * block * n_sub, (b + 1) * block * n_sub)
+        XP, XC, U, Y, X, AUX = fun(xp, xc, up, Z[:, cols], R[:, b * block:(b + 1) * block])
+        X = np.array(X)
+        chunks.append((np.array(U), np.array(Y), X, np.array(AUX)))
+        if not np.all(np.isfinite(X)):
+            break
+        xp, xc, up = XP[:, -1], XC[:, -1], U[:, -1]
+    wall = _time.perf_counter() - t0
+    U, Y, X, AUX = (np.hstack([c[i] for c in chunks]) for i in range(4))
+    X = X.T[:n_plant]
+    Y = Y.T[:n_plant]
+    n_done = len(chunks) * block
+    U = np.repeat(U.reshape(plant.n_inputs, n_done).T[:n_ctrl], n_sub, axis=0)
+    A = np.repeat(AUX.reshape(len(controller.aux_names), n_done).T[:n_ctrl], n_sub, axis=0)
+    bad = ~np.all(np.isfinite(X), axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SimulationError(
+            f"integration failed at t = {k * dt:.6g} s: the state became NaN or inf; "
+            f"reduce dt (now {dt} s) or check the parameters"
+        )
+    time = t_grid[:-1]
+    vehicle = plant.params["vehicle"]
+    partial = SimulationResult(
+        time=time, states=X, outputs=Y, commands=U, aux=A, road_height=z[:-1],
+        state_names=plant.state_names, output_names=plant.output_names,
+        command_names=controller.command_names, aux_names=controller.aux_names,
+        metrics={}, metadata={},
+    )
+    sat = partial._saturation()
+    metrics = suspension_metrics(
+        body_accel=partial.signal("body_accel"),
+        suspension_deflection=partial.signal("suspension_deflection"),
+        dynamic_tire_load=partial.signal("dynamic_tire_load"),
+        travel_limit=vehicle.travel_limit,
+        static_wheel_load=vehicle.static_wheel_load,
+        actuator_force=partial.actuator_force(),
+        saturated=sat,
+    )
+    metadata = {
+        "package": "suspension_ocp",
+        "version": __version__,
+        "plant": plant.name,
+        "plant_notes": list(plant.notes),
+        "params": {k: v.to_dict() for k, v in plant.params.items() if hasattr(v, "to_dict")},
+        "controller": controller.name,
+        "controller_settings": dict(controller.settings),
+        "road": {"name": getattr(road, "name", "road"),
+                 "speed_m_s": getattr(road, "speed", None),
+                 **dict(getattr(road, "metadata", {}) or {})},
+        "dt_s": dt,
+        "controller_period_s": controller.period,
+        "duration_s": n_plant * dt,
+        "travel_limit_m": vehicle.travel_limit,
+        "static_wheel_load_N": vehicle.static_wheel_load,
+        "wall_time_s": wall,
+    }
+    return SimulationResult(
+        time=time, states=X, outputs=Y, commands=U, aux=A, road_height=z[:-1],
+        state_names=plant.state_names, output_names=plant.output_names,
+        command_names=controller.command_names, aux_names=controller.aux_names,
+        metrics=metrics, metadata=metadata,
+    )

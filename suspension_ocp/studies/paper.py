@@ -1,0 +1,362 @@
+"""The paper's study end to end: Table 5, Figures 2, 3 and 8-11.
+
+``run_paper_study(out_dir)`` simulates every available design ("passive",
+"lqr", "fpl") on the ISO 8608 class C road and on the 0.11 m bump at 36 km/h,
+sweeps the class C road over 5, 15, 25 and 35 km/h, and writes CSV, Markdown
+and PNG files to ``out_dir``. Everything written is a pure function of the
+code and the fixed seeds below, so two runs give identical files.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import sys
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..metrics import METRIC_UNITS, decline_ratio
+from ..plotting import (
+    plot_road,
+    plot_speed_sweep,
+    plot_time_series,
+    save_figure,
+)
+from ..road import bump_road, iso8608_road
+from ..sim.simulate import simulate
+from .designs import DESIGNS, build_design
+
+__all__ = ["StudySettings", "PAPER_TABLE5", "run_paper_study", "run_case"]
+
+INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
+"""The three indicators of Table 5."""
+
+PAPER_TABLE5: dict[str, dict[str, tuple[float, float, float]]] = {
+    "iso-c": {
+        "passive": (0.5273, 0.009932, 49.2491e3),
+        "lqr": (0.4125, 0.006751, 37.2455e3),
+        "fpl": (0.3028, 0.004158, 33.8156e3),
+    },
+    "bump": {
+        "passive": (1.3542, 0.02191, 48.4185e3),
+        "lqr": (0.8924, 0.01352, 36.5326e3),
+        "fpl": (0.6512, 0.00904, 23.6748e3),
+    },
+}
+"""Table 5 of the paper: RMS body accel (m/s^2), deflection (m), dynamic tire load (N)."""
+
+LABELS = {"passive": "PS", "lqr": "LQR", "fpl": "FPL", "lqg": "LQG"}
+
+
+@dataclasses.dataclass(frozen=True)
+class StudySettings:
+    """Settings of the paper's study (section 2.2 and 4).
+
+    Attributes
+    ----------
+    speed : float
+        Vehicle speed (m/s): 36 km/h.
+    duration : float
+        Simulated time (s): the paper's 10 s.
+    road_class : str
+        ISO 8608 class of the random road.
+    seed : int
+        Seed of the random road (fixed so results are reproducible).
+    road_dt : float
+        Step of the random road (s): the paper's 0.01 s. The simulator
+        interpolates it linearly, so the tire-damping term ``c_t dz_r`` does
+        not depend on the integration step.
+    bump_onset : float
+        Time the wheel meets the bump (s): the paper's text places it after 1 s.
+    sweep_speeds_kmh : tuple of float
+        Figure 8's speeds.
+    controllers : tuple of str
+        Designs compared, in table order.
+    """
+
+    speed: float = 10.0
+    duration: float = 10.0
+    road_class: str = "C"
+    seed: int = 2024
+    road_dt: float = 0.01
+    bump_onset: float = 1.0
+    sweep_speeds_kmh: tuple[float, ...] = (5.0, 15.0, 25.0, 35.0)
+    controllers: tuple[str, ...] = ("passive", "lqr", "fpl")
+
+
+def _say(progress: bool, text: str) -> None:
+    if progress:
+        print(text, file=sys.stderr, flush=True)
+
+
+def run_case(name: str, road_name: str, *, speed: float, settings: StudySettings) -> Any:
+    """Simulate one design on one road ("iso-c" or "bump") at ``speed`` (m/s)."""
+    design = build_design(name, speed=speed, road_class=settings.road_class)
+    if road_name == "bump":
+        road = bump_road(speed=speed, onset=settings.bump_onset, duration=settings.duration,
+                         dt=design.dt)
+    else:
+        road = iso8608_road(settings.road_class, speed=speed, duration=settings.duration,
+                            dt=settings.road_dt, seed=settings.seed)
+    result = simulate(design.plant, design.controller, road, dt=design.dt)
+    return design, road, result
+
+
+def _available(names: Iterable[str]) -> list[str]:
+    return [n for n in names if n in DESIGNS]
+
+
+def run_paper_study(
+    out_dir: str | Path = "results",
+    *,
+    settings: StudySettings | None = None,
+    fast: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the study and write its files to ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder (created).
+    settings : StudySettings, optional
+    fast : bool
+        Shorter records (2 s) for smoke tests; the files say so.
+    progress : bool
+        Print one line per simulation to stderr.
+
+    Returns
+    -------
+    dict
+        ``{"table5": {road: {controller: metrics}}, "sweep": {...}}``.
+    """
+    settings = settings or StudySettings()
+    if fast:
+        settings = dataclasses.replace(settings, duration=2.0)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    names = _available(settings.controllers)
+    started = time.perf_counter()
+
+    table: dict[str, dict[str, dict[str, Any]]] = {"iso-c": {}, "bump": {}}
+    runs: dict[str, dict[str, Any]] = {"iso-c": {}, "bump": {}}
+    roads: dict[str, Any] = {}
+    for road_name in ("iso-c", "bump"):
+        for name in names:
+            _say(progress, f"[study] {LABELS.get(name, name)} on {road_name} at "
+                           f"{settings.speed:g} m/s ...")
+            _, road, result = run_case(name, road_name, speed=settings.speed, settings=settings)
+            roads[road_name] = road
+            runs[road_name][name] = result
+            table[road_name][name] = dict(result.metrics)
+
+    sweep: dict[str, dict[str, list[float]]] = {n: {k: [] for k in INDICATORS} for n in names}
+    for kmh in settings.sweep_speeds_kmh:
+        for name in names:
+            _say(progress, f"[study] {LABELS.get(name, name)} on iso-c at {kmh:g} km/h ...")
+            _, _, result = run_case(name, "iso-c", speed=kmh / 3.6, settings=settings)
+            for k in INDICATORS:
+                sweep[name][k].append(result.metrics[k])
+
+    _write_table5(out, table, names)
+    _write_sweep(out, settings, sweep, names)
+    _write_figures(out, settings, roads, runs, sweep, names)
+    _write_metrics_json(out, settings, table, sweep, runs, fast)
+    _write_readme(out, settings, table, names, fast)
+    _say(progress, f"[study] done in {time.perf_counter() - started:.1f} s; wrote {out}/")
+    return {"table5": table, "sweep": sweep}
+
+
+def _write_table5(out: Path, table: dict, names: list[str]) -> None:
+    rows = []
+    for road_name, by_ctrl in table.items():
+        for name in names:
+            m = by_ctrl[name]
+            paper = PAPER_TABLE5[road_name].get(name)
+            row = {"road": road_name, "controller": LABELS.get(name, name)}
+            for i, k in enumerate(INDICATORS):
+                row[k] = m[k]
+                row[f"paper_{k}"] = paper[i] if paper else ""
+                if name != "passive":
+                    row[f"decline_{k}_pct"] = decline_ratio(m[k], by_ctrl["passive"][k])
+                    pp = PAPER_TABLE5[road_name]
+                    row[f"paper_decline_{k}_pct"] = decline_ratio(pp[name][i], pp["passive"][i]) \
+                        if name in pp else ""
+                else:
+                    row[f"decline_{k}_pct"] = 0.0
+                    row[f"paper_decline_{k}_pct"] = 0.0
+            row["max_travel"] = m["max_travel"]
+            row["travel_ok"] = m["travel_ok"]
+            row["tire_lift_off_fraction"] = m["tire_lift_off_fraction"]
+            row["max_actuator_force"] = m.get("max_actuator_force", 0.0)
+            row["min_actuator_force"] = m.get("min_actuator_force", 0.0)
+            row["actuator_saturation_fraction"] = m.get("actuator_saturation_fraction", 0.0)
+            rows.append(row)
+    with open(out / "table5.csv", "w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+    lines = ["# Table 5: RMS indicators, this model against the paper", "",
+             "Body acceleration in m/s^2, suspension deflection in m, dynamic tire load in kN. "
+             "Decline ratios are against PS on the same road, in %.", ""]
+    for road_name, by_ctrl in table.items():
+        title = "Class C road" if road_name == "iso-c" else "0.11 m raised road (bump)"
+        lines += [f"## {title}", "",
+                  "| control | accel (model) | accel (paper) | deflection (model) | "
+                  "deflection (paper) | tire load kN (model) | tire load kN (paper) |",
+                  "|---|---|---|---|---|---|---|"]
+        for name in names:
+            m, p = by_ctrl[name], PAPER_TABLE5[road_name].get(name)
+            cells = []
+            for i, k in enumerate(INDICATORS):
+                scale = 1e-3 if k == "rms_dynamic_tire_load" else 1.0
+                cells += [f"{m[k] * scale:.4g}", f"{p[i] * scale:.4g}" if p else "-"]
+            lines.append(f"| {LABELS.get(name, name)} | " + " | ".join(cells) + " |")
+        lines += ["", "| decline vs PS | accel (model) | accel (paper) | deflection (model) | "
+                      "deflection (paper) | tire load (model) | tire load (paper) |",
+                  "|---|---|---|---|---|---|---|"]
+        for name in names:
+            if name == "passive":
+                continue
+            cells = []
+            pp = PAPER_TABLE5[road_name]
+            for i, k in enumerate(INDICATORS):
+                cells.append(f"{decline_ratio(by_ctrl[name][k], by_ctrl['passive'][k]):.2f} %")
+                cells.append(f"{decline_ratio(pp[name][i], pp['passive'][i]):.2f} %"
+                             if name in pp else "-")
+            lines.append(f"| {LABELS.get(name, name)} vs PS | " + " | ".join(cells) + " |")
+        lines += [""]
+    (out / "table5.md").write_text("\n".join(lines), encoding="utf-8")
+
+
+def _write_sweep(out: Path, settings: StudySettings, sweep: dict, names: list[str]) -> None:
+    with open(out / "speed_sweep.csv", "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["speed_kmh", "controller", *INDICATORS])
+        for i, kmh in enumerate(settings.sweep_speeds_kmh):
+            for name in names:
+                writer.writerow([kmh, LABELS.get(name, name),
+                                 *[sweep[name][k][i] for k in INDICATORS]])
+
+
+def _write_figures(out: Path, settings, roads, runs, sweep, names) -> None:
+    title = f"Figure 2: ISO 8608 class C road at {settings.speed:g} m/s (seed {settings.seed})"
+    save_figure(plot_road(roads["iso-c"], title=title), out / "fig2_road_c.png")
+    save_figure(plot_road(roads["bump"], title="Figure 3: 0.11 m raised road at "
+                          f"{settings.speed:g} m/s"), out / "fig3_bump.png")
+    labels = [LABELS.get(n, n) for n in names]
+    save_figure(plot_speed_sweep(settings.sweep_speeds_kmh,
+                                 {LABELS.get(n, n): sweep[n] for n in names},
+                                 title="Figure 8: RMS indicators on the class C road over speed"),
+                out / "fig8_speed_sweep.png")
+    for fig_no, signal, what in ((9, "body_accel [m/s^2]", "body vertical acceleration"),
+                                 (10, "suspension_deflection [m]", "suspension deflection"),
+                                 (11, "dynamic_tire_load [N]", "wheel dynamic load")):
+        for road_name, tag in (("iso-c", "a_road_c"), ("bump", "b_bump")):
+            window = (0.0, settings.duration) if road_name == "iso-c" else \
+                (max(0.0, settings.bump_onset - 0.2), min(settings.duration,
+                                                          settings.bump_onset + 2.0))
+            fig = plot_time_series([runs[road_name][n] for n in names], signals=[signal],
+                                   labels=labels, time_window=window,
+                                   title=f"Figure {fig_no}{tag[0]}: {what}, "
+                                         f"{'class C road' if road_name == 'iso-c' else 'bump'}")
+            save_figure(fig, out / f"fig{fig_no}{tag}.png")
+    if any(runs["bump"][n].has_signal("total_actuator_force") for n in names):
+        active = [n for n in names if runs["bump"][n].has_signal("total_actuator_force")]
+        fig = plot_time_series([runs["bump"][n] for n in active],
+                               signals=["total_actuator_force [N]", "actuator_force [N]"],
+                               labels=[LABELS.get(n, n) for n in active],
+                               time_window=(settings.bump_onset - 0.2, settings.bump_onset + 2.0),
+                               title="Actuator force on the bump")
+        save_figure(fig, out / "actuator_force_bump.png")
+
+
+def _write_metrics_json(out: Path, settings, table, sweep, runs, fast) -> None:
+    meta = {}
+    for road_name, by_ctrl in runs.items():
+        for name, res in by_ctrl.items():
+            md = {k: v for k, v in res.metadata.items() if k != "wall_time_s"}
+            meta[f"{road_name}/{name}"] = md
+    payload = {
+        "package": "suspension_ocp",
+        "version": __version__,
+        "settings": dataclasses.asdict(settings),
+        "fast": fast,
+        "units": METRIC_UNITS,
+        "table5": table,
+        "speed_sweep": sweep,
+        "runs": meta,
+    }
+    (out / "metrics.json").write_text(json.dumps(payload, indent=1, sort_keys=True,
+                                                 default=str), encoding="utf-8")
+
+
+def _write_readme(out: Path, settings, table, names, fast) -> None:
+    c, b = table["iso-c"], table["bump"]
+    lines = [
+        "# Results: the paper's study reproduced with suspension_ocp",
+        "",
+        "Written by `make reproduce` (`suspension-ocp reproduce`); never edited by hand.",
+        "" if not fast else "**FAST MODE: 2 s records, smoke test only.**",
+        "",
+        f"Settings: {settings.speed:g} m/s (36 km/h), {settings.duration:g} s records, "
+        f"ISO 8608 class {settings.road_class} road (seed {settings.seed}), 0.11 m x 0.6 m "
+        f"cosine bump met at t = {settings.bump_onset:g} s; controllers: "
+        f"{', '.join(LABELS.get(n, n) for n in names)}. Vehicle: Table 4. "
+        "See `table5.md` for the numbers and `../docs/paper-reading.md` for every place "
+        "where the model departs from the printed paper.",
+        "",
+        "## What agrees with the paper and what does not",
+        "",
+    ]
+    lines += _findings(c, b, names)
+    lines += ["", "## Files", "",
+              "- `table5.csv`, `table5.md`: Table 5 (model and paper side by side).",
+              "- `speed_sweep.csv`, `fig8_speed_sweep.png`: Figure 8.",
+              "- `fig2_road_c.png`, `fig3_bump.png`: Figures 2 and 3.",
+              "- `fig9*`, `fig10*`, `fig11*`: Figures 9-11 (a: class C road, b: bump).",
+              "- `metrics.json`: every metric, the settings and the run metadata."]
+    (out / "README.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _findings(c: dict, b: dict, names: list[str]) -> list[str]:
+    lines = []
+    ps_c, ps_b = c["passive"], b["passive"]
+    ratio = ps_c["rms_body_accel"] / ps_c["rms_suspension_deflection"]
+    lines.append(
+        f"- Absolute values differ, as expected: with Table 4's parameters the passive "
+        f"vehicle's RMS body acceleration / RMS deflection on the class C road is "
+        f"{ratio:.0f} 1/s^2 here, against about 53 1/s^2 in the paper's Table 5; no reading "
+        "of Table 4's units makes the paper's absolute values consistent (see "
+        "`../docs/paper-reading.md`). Compare orderings and decline ratios."
+    )
+    lines.append(
+        f"- Passive on the bump: peak body acceleration {ps_b['peak_body_accel']:.3g} m/s^2, "
+        f"tire lift-off {100 * ps_b['tire_lift_off_fraction']:.2f} % of the time "
+        "(the paper assumes the tire never leaves the road)."
+    )
+    for name in names:
+        if name == "passive":
+            continue
+        lab = LABELS.get(name, name)
+        for road_name, by in (("class C road", c), ("bump", b)):
+            parts = []
+            for k, short in zip(INDICATORS, ("accel", "deflection", "tire load")):
+                parts.append(f"{short} {decline_ratio(by[name][k], by['passive'][k]):+.1f} %")
+            better = all(by[name][k] < by["passive"][k] for k in INDICATORS)
+            lines.append(f"- {lab} vs PS on the {road_name} (reduction): {', '.join(parts)}; "
+                         f"{'all three reduced' if better else 'NOT all three reduced'}; "
+                         f"max travel {1e3 * by[name]['max_travel']:.1f} mm "
+                         f"({'within' if by[name]['travel_ok'] else 'OUTSIDE'} +/-110 mm).")
+    if "fpl" in names and "lqr" in names:
+        for road_name, by in (("class C road", c), ("bump", b)):
+            wins = [short for k, short in zip(INDICATORS, ("accel", "deflection", "tire load"))
+                    if by["fpl"][k] < by["lqr"][k]]
+            lines.append(f"- FPL vs LQR on the {road_name}: FPL is lower in "
+                         f"{', '.join(wins) if wins else 'none'} of the three indicators.")
+    return lines

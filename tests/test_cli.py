@@ -1,0 +1,106 @@
+"""The command line: output format, JSON keys, and one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from suspension_ocp.cli import main
+
+JSON_KEYS = {
+    "rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load",
+    "peak_body_accel", "peak_suspension_deflection", "peak_dynamic_tire_load",
+    "max_travel", "travel_ok", "tire_lift_off_fraction", "settings",
+}
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_simulate_json_has_the_documented_keys(capsys):
+    code, out, _ = run(capsys, "simulate", "--controller", "passive", "--road", "iso-c",
+                       "--speed", "10", "--duration", "2", "--seed", "0", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert JSON_KEYS <= set(data)
+    assert data["settings"]["seed"] == 0 and data["settings"]["speed"] == 10.0
+    assert isinstance(data["travel_ok"], bool)
+    assert data["rms_body_accel"] > 0
+
+
+def test_simulate_is_reproducible_and_seed_dependent(capsys):
+    args = ["simulate", "--road", "iso-c", "--duration", "2", "--json"]
+    a = json.loads(run(capsys, *args, "--seed", "1")[1])
+    b = json.loads(run(capsys, *args, "--seed", "1")[1])
+    c = json.loads(run(capsys, *args, "--seed", "2")[1])
+    assert a == b
+    assert a["rms_body_accel"] != c["rms_body_accel"]
+
+
+def test_table_output_and_plot(capsys, tmp_path):
+    png = tmp_path / "bump.png"
+    code, out, _ = run(capsys, "simulate", "--road", "bump", "--duration", "3",
+                       "--plot", str(png))
+    assert code == 0
+    assert "rms_body_accel" in out and "m/s^2" in out
+    assert png.stat().st_size > 10_000
+
+
+def test_vehicle_file_changes_the_result(capsys, tmp_path):
+    path = tmp_path / "v.toml"
+    assert run(capsys, "params", "--write", str(path))[0] == 0
+    text = path.read_text().replace("sprung_mass = 5580.0", "sprung_mass = 3000.0")
+    path.write_text(text)
+    base = json.loads(run(capsys, "simulate", "--road", "bump", "--duration", "3", "--json")[1])
+    light = json.loads(run(capsys, "simulate", "--road", "bump", "--duration", "3", "--json",
+                           "--vehicle", str(path))[1])
+    # A lighter body on the same springs accelerates more over the bump.
+    assert light["peak_body_accel"] > base["peak_body_accel"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["simulate", "--speed", "0"], "speed"),
+        (["simulate", "--speed", "-3"], "speed"),
+        (["simulate", "--road", "iso-z"], "iso-z"),
+        (["simulate", "--duration", "nan"], "duration"),
+    ],
+)
+def test_bad_input_one_line_exit_2(capsys, argv, fragment):
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0]
+    assert "Traceback" not in err
+
+
+def test_bad_files_one_line_exit_2(capsys, tmp_path):
+    neg = tmp_path / "neg.toml"
+    neg.write_text("[vehicle]\nsprung_mass = -5.0\n")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[vehicle\n")
+    csv = tmp_path / "road.csv"
+    csv.write_text("distance,height\n0,0\n1,abc\n")
+    for argv, fragment in [
+        (["simulate", "--vehicle", str(neg)], "sprung_mass must be > 0 kg"),
+        (["simulate", "--vehicle", str(bad)], "not valid TOML"),
+        (["simulate", "--road-file", str(csv)], "road.csv"),
+    ]:
+        code, _, err = run(capsys, *argv)
+        assert code == 2, argv
+        assert len(err.strip().splitlines()) == 1 and fragment in err, err
+
+
+def test_console_entry_point_no_traceback():
+    proc = subprocess.run([sys.executable, "-m", "suspension_ocp", "simulate", "--speed", "-1"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.count("\n") == 1

@@ -1,0 +1,170 @@
+"""The simulator against independent references: scipy, frequency-domain integrals."""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+from scipy import integrate, signal
+
+from suspension_ocp.control.base import make_controller
+from suspension_ocp.control.passive import passive
+from suspension_ocp.exceptions import ControllerError, SimulationError
+from suspension_ocp.road import bump_road, iso8608_road, road_roughness
+from suspension_ocp.sim.result import SimulationResult
+from suspension_ocp.sim.simulate import simulate
+
+
+def transfer_functions(v):
+    """Road displacement z_r -> body accel and deflection, derived by hand (Laplace).
+
+    With P_s = m_s s^2 + c_s s + k_s, P_u = m_u s^2 + (c_s + c_t) s + k_s + k_t,
+    C_s = c_s s + k_s, C_t = c_t s + k_t and Delta = P_s P_u - C_s^2:
+    Z_s = C_s C_t / Delta Z_r and Z_s - Z_u = -m_s s^2 C_t / Delta Z_r.
+    """
+    ms, mu = v.sprung_mass, v.unsprung_mass
+    ks, cs, kt, ct = v.suspension_stiffness, v.suspension_damping, v.tire_stiffness, v.tire_damping
+    ps, pu = np.array([ms, cs, ks]), np.array([mu, cs + ct, ks + kt])
+    c_s, c_t = np.array([cs, ks]), np.array([ct, kt])
+    delta = np.polysub(np.polymul(ps, pu), np.polymul(c_s, c_s))
+    accel = (np.polymul([1, 0, 0], np.polymul(c_s, c_t)), delta)
+    defl = (-ms * np.polymul([1, 0, 0], c_t), delta)
+    return {"body_accel": accel, "suspension_deflection": defl}
+
+
+def stationary_rms(tf, roughness, speed, f0, n0=0.1):
+    """sqrt(int_0^inf |H(j 2 pi f)|^2 G_zr(f) df) for the first-order filtered road.
+
+    One-sided road PSD G_zr(f) = G_q(n0) n0^2 v / (f^2 + f0^2): the ISO 8608 spectrum
+    G_q(n0) (n/n0)^-2 at n = f / v, with the paper's lower cut-off f0.
+    """
+    num, den = tf
+
+    def integrand(f):
+        h = np.polyval(num, 2j * np.pi * f) / np.polyval(den, 2j * np.pi * f)
+        return np.abs(h) ** 2 * roughness * n0**2 * speed / (f**2 + f0**2)
+
+    edges = [0.0, 0.5, 1, 2, 3, 5, 10, 15, 20, 25, 40, 100, 1000, np.inf]
+    total = sum(integrate.quad(integrand, a, b, limit=200)[0] for a, b in zip(edges, edges[1:]))
+    return np.sqrt(total)
+
+
+def test_passive_rms_matches_frequency_domain_on_long_class_c_road(plant, vehicle):
+    speed, duration = 10.0, 1200.0
+    road = iso8608_road("C", speed=speed, duration=duration, dt=1e-3, seed=7)
+    res = simulate(plant, passive(plant), road)
+    skip = res.time >= 20.0  # drop the start-up transient (body mode decays in ~3 s)
+    # Record-length tolerance: the body mode's equivalent noise bandwidth is
+    # B = pi zeta f_n ~ 0.19 Hz, so the variance estimate over T = 1180 s has a
+    # relative standard error 1/sqrt(B T) ~ 6.7 %, i.e. ~3.4 % on the RMS; 10 % is 3 sigma.
+    tfs = transfer_functions(vehicle)
+    for name in ("body_accel", "suspension_deflection"):
+        got = np.sqrt(np.mean(res.signal(name)[skip] ** 2))
+        want = stationary_rms(tfs[name], road_roughness("C"), speed, f0=0.01)
+        assert got == pytest.approx(want, rel=0.10), name
+
+
+def test_bump_response_matches_scipy_lsim(plant):
+    road = bump_road(speed=10.0, duration=3.0, dt=1e-3)
+    res = simulate(plant, passive(plant), road)
+    lin = plant.linearize()
+    sys = signal.StateSpace(lin.A, lin.E, lin.C, lin.F)
+    t = res.time
+    # lsim with first-order hold of [z_r, dz_r] sampled at 0.1 ms is an independent
+    # integration; differences come from the two discretisations of the road slope.
+    tf = np.arange(0, 3.0, 1e-4)
+    zf = np.interp(tf, road.time, road.height)
+    _, y, _ = signal.lsim(sys, np.column_stack([zf, np.gradient(zf, tf)]), tf)
+    for name in ("suspension_deflection", "tire_deflection"):
+        i = lin.output_index(name)
+        ref = np.interp(t, tf, y[:, i])
+        err = np.max(np.abs(res.signal(name) - ref))
+        assert err < 2e-2 * np.max(np.abs(ref)), name
+
+
+def test_energy_dissipation_free_response(plant, vehicle):
+    """With a flat road the total mechanical energy decreases monotonically (damped)."""
+    t = np.arange(0, 2.0, 1e-3)
+    road = types.SimpleNamespace(time=t, height=np.zeros_like(t), name="flat", speed=10.0,
+                                 metadata={})
+    res = simulate(plant, passive(plant), road, x0=[0.01, 0.0, 0.0, 0.0])
+    v = vehicle
+    energy = (0.5 * v.suspension_stiffness * res.signal("suspension_deflection") ** 2
+              + 0.5 * v.tire_stiffness * res.signal("tire_deflection") ** 2
+              + 0.5 * v.sprung_mass * res.signal("body_velocity") ** 2
+              + 0.5 * v.unsprung_mass * res.signal("wheel_velocity") ** 2)
+    # RK4 at 1 ms is not exactly dissipative, allow 1e-9 relative round-off growth.
+    assert np.all(np.diff(energy) <= 1e-9 * energy[0])
+    assert energy[-1] < 0.5 * energy[0]
+
+
+def test_controller_period_sampling_and_hold(plant):
+    """A constant force command gives the static deflection F (1/k_s + ...) closed form."""
+    import casadi as ca
+
+    y = ca.SX.sym("y", len(plant.output_names))
+    force = 1.0e4
+    ctrl = make_controller("const", xc=ca.SX.sym("x", 0), y=y, r=ca.SX.sym("r", 0),
+                           xc_next=ca.SX(0, 1), u=ca.DM([force]), period=5e-3,
+                           measurement_names=plant.output_names,
+                           command_names=("actuator_force [N]",))
+    t = np.arange(0, 20.0, 1e-3)
+    road = types.SimpleNamespace(time=t, height=np.zeros_like(t), name="flat", speed=1.0,
+                                 metadata={})
+    res = simulate(plant, ctrl, road)
+    # Static equilibrium: the actuator pushes the masses apart by F/k_s; the tire is not
+    # loaded by an internal force. After 20 s the body mode (decay rate zeta w_n = 0.39 1/s)
+    # has decayed to exp(-7.8) ~ 4e-4 of its start: tolerance 1e-3 of the static deflection.
+    static = force / 5.8e6
+    assert res.signal("suspension_deflection")[-1] == pytest.approx(static, rel=1e-3)
+    assert res.signal("tire_deflection")[-1] == pytest.approx(0.0, abs=1e-3 * static)
+    assert np.all(res.commands == force)
+
+
+def test_bad_requests(plant):
+    road = bump_road(speed=10.0, duration=2.0, dt=1e-3)
+    ctrl = passive(plant, period=1e-3)
+    with pytest.raises(SimulationError, match="integer multiple"):
+        simulate(plant, passive(plant, period=1.5e-3), road, dt=1e-3)
+    with pytest.raises(SimulationError, match="longer than the road"):
+        simulate(plant, ctrl, road, duration=5.0)
+    with pytest.raises(SimulationError, match="dt must be"):
+        simulate(plant, ctrl, road, dt=-1.0)
+    with pytest.raises(SimulationError, match="x0 must have 4"):
+        simulate(plant, ctrl, road, x0=[0.0])
+    import casadi as ca
+
+    y = ca.SX.sym("y", 3)
+    other = make_controller("other", xc=ca.SX.sym("x", 0), y=y, r=ca.SX.sym("r", 0),
+                            xc_next=ca.SX(0, 1), u=ca.DM([0.0]), period=1e-3,
+                            measurement_names=("a", "b", "c"), command_names=("f",))
+    with pytest.raises(ControllerError, match="another plant"):
+        simulate(plant, other, road)
+
+
+def test_blow_up_is_reported_with_time(plant):
+    road = bump_road(speed=10.0, duration=10.0, dt=1e-3)
+    # RK4 at 50 ms is unstable for the 21 Hz wheel mode: |lambda dt| ~ 6.6, far past RK4's
+    # stability limit (~2.8), amplification ~ |lambda dt|^4 / 24 ~ 80 per step, so the
+    # state overflows to inf within the 200 steps of 10 s.
+    with pytest.raises(SimulationError, match="integration failed at t ="):
+        simulate(plant, passive(plant, period=0.05), road, dt=0.05)
+
+
+def test_result_save_load_and_pandas(plant, tmp_path):
+    road = bump_road(speed=10.0, duration=2.0, dt=1e-3)
+    res = simulate(plant, passive(plant), road)
+    path = res.save(tmp_path / "run")
+    back = SimulationResult.load(path)
+    np.testing.assert_array_equal(back.outputs, res.outputs)
+    assert back.metrics == res.metrics
+    assert back.metadata["road"]["name"] == "bump"
+    assert back.metadata["params"]["vehicle"]["sprung_mass"] == 5580.0
+    df = res.to_pandas()
+    assert df.shape[0] == res.time.size
+    np.testing.assert_array_equal(df["body_accel [m/s^2]"].to_numpy(), res.signal("body_accel"))
+    window = res.metrics_between(0.9, 1.5)
+    assert window["peak_body_accel"] == pytest.approx(res.metrics["peak_body_accel"])
+    with pytest.raises(SimulationError, match="available"):
+        res.signal("nope")
