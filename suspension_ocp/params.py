@@ -175,7 +175,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path} is not valid TOML: {exc}") from None
-    known = {"vehicle", "actuator", "impedance"}
+    known = {"vehicle", "actuator", "impedance", "fuzzy_pid"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ParameterError(

@@ -55,7 +55,8 @@ def test_step_reproduces_minus_K_x(design):
         expected = -res.K @ y[_state_index()]
         # 1e-12 relative: one dot product of four terms.
         np.testing.assert_allclose(u, expected, rtol=1e-12)
-        np.testing.assert_allclose(aux, expected, rtol=1e-12)
+        np.testing.assert_allclose(aux[0], expected, rtol=1e-12)
+        assert aux[1] == 0.0  # no force limit: never saturated
     assert ctrl.command_names == ("force_demand [N]",)
     assert xc_next.size == 0
 
@@ -71,6 +72,7 @@ def test_force_limit_saturates_and_aux_keeps_demand(design):
         assert abs(demand) > 5e3
         assert u[0] == pytest.approx(np.sign(demand) * 5e3, rel=1e-15)
         assert aux[0] == pytest.approx(demand, rel=1e-12)
+        assert aux[1] == 1.0  # saturation flag
 
 
 def test_state_feedback_closed_loop_is_stable_and_matches_own_loop(design):
@@ -94,22 +96,23 @@ def test_lqg_step_is_current_estimate_filter(design):
     plant, _, res, kf = design
     ctrl = lqg(plant, lqr_result=res, kalman_result=kf, period=T)
     rng = np.random.default_rng(5)
-    xp = rng.standard_normal(4) * 1e-3
-    u_prev = 2e3
+    xf_prev = rng.standard_normal(4) * 1e-3
     y = rng.standard_normal(len(QUARTER_CAR_OUTPUTS)) * 1e-2
+    force = 2e3
+    y[QUARTER_CAR_OUTPUTS.index("actuator_force [N]")] = force
     sens = [QUARTER_CAR_OUTPUTS.index(s) for s in
             ("suspension_deflection [m]", "body_accel [m/s^2]", "body_velocity [m/s]",
              "wheel_velocity [m/s]")]
-    xc_next, u, aux = ctrl(np.r_[xp, u_prev], y)
-    innovation = y[sens] - kf.C @ xp - kf.D[:, 0] * u_prev
+    xc_next, u, aux = ctrl(xf_prev, y)
+    # The measured actuator force is the filter's known input over the last period.
+    xp = kf.Ad @ xf_prev + kf.Bd[:, 0] * force
+    innovation = y[sens] - kf.C @ xp - kf.D[:, 0] * force
     xf = xp + kf.L @ innovation
     u_exp = -res.K @ xf
     # 1e-10 relative: a handful of matrix products.
     np.testing.assert_allclose(u, u_exp, rtol=1e-10)
-    np.testing.assert_allclose(aux[1:], xf, rtol=1e-10, atol=1e-15)
-    np.testing.assert_allclose(xc_next[:4], kf.Ad @ xf + kf.Bd[:, 0] * u_exp, rtol=1e-10,
-                               atol=1e-15)
-    assert xc_next[4] == pytest.approx(u_exp[0], rel=1e-10)
+    np.testing.assert_allclose(aux[2:], xf, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(xc_next, xf, rtol=1e-10, atol=1e-15)
 
 
 def test_lqg_closed_loop_is_stable_with_separated_poles(design):
@@ -141,7 +144,7 @@ def test_lqg_estimate_converges_on_noiseless_linear_trajectory(design):
         # The simulator's timing: y_k = h(x_k, u_{k-1}); body_accel carries u_{k-1}.
         y = sys.C @ x + sys.D @ u_prev
         xc, u, aux = ctrl(xc, y)
-        x_hat, x_k = aux[1:], x.copy()
+        x_hat, x_k = aux[2:], x.copy()
         sol = scipy.integrate.solve_ivp(
             lambda t, z, u=u: sys.A @ z + sys.B @ u, (0.0, T), x, rtol=1e-11, atol=1e-14
         )

@@ -187,7 +187,7 @@ def cascade(outer: Controller, inner: Controller, *, name: str | None = None) ->
     r = ca.SX.sym("r", len(outer.reference_names))
     xo_next, uo, aux_o = outer.step(xo, y, r)
     xi_next, ui, aux_i = inner.step(xi, y, uo)
-    label = name or f"{outer.name}+{inner.name}"
+    label = name or f"{outer.name}_{inner.name}"
     return make_controller(
         label,
         xc=ca.vertcat(xo, xi),

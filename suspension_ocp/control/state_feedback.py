@@ -97,11 +97,11 @@ def state_feedback(
         r=ca.SX.sym("r", 0),
         xc_next=ca.SX(0, 1),
         u=_saturate(demand, limit),
-        aux=[demand],
+        aux=[demand, _saturated(demand, limit)],
         period=period,
         measurement_names=plant.output_names,
         command_names=(FORCE_DEMAND,),
-        aux_names=("force_demand_unsaturated [N]",),
+        aux_names=("force_demand_unsaturated [N]", "saturated [-]"),
         settings={
             "K": gain.tolist(),
             "state_outputs": [plant.output_names[i] for i in idx],
@@ -122,19 +122,20 @@ def lqg(
 ) -> Controller:
     """LQG: a discrete steady-state Kalman filter at the controller rate and ``u = -K xh``.
 
-    At each sample ``k``, with ``xp = xh_k|k-1`` and ``u_prev = u_{k-1}`` the
+    The filter's known input is the MEASURED actuator force ``F_k`` (the
+    plant output ``actuator_force``), not the controller's own command, so the
+    estimate stays right when other blocks add force (the fuzzy-PID of the FPL
+    scheme) or when a hydraulic force loop lags the demand. With the
+    simulator's timing ``y_k = h(x_k, u_{k-1}, w_k)`` the ideal-force quarter
+    car reports exactly the force applied over the last period, so there the
+    filter model is exact. At each sample ``k``, with ``xf = xh_k-1|k-1`` the
     controller state::
 
-        e        = y_k - C xp - D u_prev        (innovation; D u_prev: the
-                                                  body-acceleration feedthrough
-                                                  of the command still applied)
+        xp       = Ad xf + Bd F_k               (prediction over the last period)
+        e        = y_k - C xp - D F_k           (innovation; D F_k: the body-
+                                                  acceleration feedthrough)
         xh_k|k   = xp + L e                     (current estimate)
         u_k      = sat(-K xh_k|k)
-        xh_k+1|k = Ad xh_k|k + Bd u_k           (u_k held over the period, ZOH)
-
-    The filter's known input is the controller's own (saturated) command, so on
-    the ideal-force quarter car the model is exact. Behind a force loop the
-    actual force lags the demand and the filter model is approximate.
 
     Parameters
     ----------
@@ -157,8 +158,8 @@ def lqg(
     Returns
     -------
     Controller
-        State ``[xh_k|k-1 (n), u_{k-1}]``; command ``"force_demand [N]"``; aux
-        the unsaturated demand and the current estimate ``xh_k|k``.
+        State ``xh_k-1|k-1`` (n); command ``"force_demand [N]"``; aux the
+        unsaturated demand and the current estimate ``xh_k|k``.
     """
     period = check_period(period)
     if not isinstance(kalman_result, DiscreteKalmanResult):
@@ -200,30 +201,32 @@ def lqg(
     Ad, Bd = ca.DM(kalman_result.Ad), ca.DM(kalman_result.Bd)
     C, D, L = ca.DM(kalman_result.C), ca.DM(kalman_result.D), ca.DM(kalman_result.L)
 
-    xc = ca.SX.sym("xc", n + m)
-    xp, u_prev = xc[:n], xc[n:]
+    i_force = _output_index(plant, "actuator_force", "plant outputs")
+    xc = ca.SX.sym("xc", n)
     y = ca.SX.sym("y", len(plant.output_names))
+    force = y[i_force] - y_eq[i_force]
+    xp = ca.mtimes(Ad, xc) + ca.mtimes(Bd, force)
     ys = ca.vertcat(*[y[i] - y_eq[i] for i in idx])
-    innovation = ys - ca.mtimes(C, xp) - ca.mtimes(D, u_prev)
+    innovation = ys - ca.mtimes(C, xp) - ca.mtimes(D, force)
     xf = xp + ca.mtimes(L, innovation)
     demand = -ca.mtimes(ca.DM(K), xf)
     u = _saturate(demand, limit)
-    xp_next = ca.mtimes(Ad, xf) + ca.mtimes(Bd, u)
     states = tuple(kalman_result.state_names)
     return make_controller(
         name,
         xc=xc,
         y=y,
         r=ca.SX.sym("r", 0),
-        xc_next=ca.vertcat(xp_next, u),
+        xc_next=xf,
         u=u,
-        aux=[demand, xf],
-        x0=np.zeros(n + m),
+        aux=[demand, _saturated(demand, limit), xf],
+        x0=np.zeros(n),
         period=period,
         measurement_names=plant.output_names,
         command_names=(FORCE_DEMAND,),
-        state_names=tuple(f"x_pred.{s}" for s in states) + ("previous_force_demand [N]",),
-        aux_names=("force_demand_unsaturated [N]",) + tuple(f"x_hat.{s}" for s in states),
+        state_names=tuple(f"x_hat.{s}" for s in states),
+        aux_names=("force_demand_unsaturated [N]", "saturated [-]")
+        + tuple(f"x_hat.{s}" for s in states),
         settings={
             "K": K.tolist(),
             "L": np.asarray(kalman_result.L).tolist(),
@@ -231,7 +234,7 @@ def lqg(
             "sensor_noise": list(kalman_result.sensor_noise),
             "process_noise": kalman_result.process_noise,
             "force_limit": limit,
-            "filter_form": "current estimate",
+            "filter_form": "current estimate, measured actuator force as known input",
         },
     )
 
@@ -279,6 +282,11 @@ def _force_limit(force_limit: float | None) -> float | None:
 
 def _saturate(u: ca.SX, limit: float | None) -> ca.SX:
     return u if limit is None else ca.fmin(ca.fmax(u, -limit), limit)
+
+
+def _saturated(u: ca.SX, limit: float | None) -> ca.SX:
+    """1.0 while the demand exceeds the force limit, else 0.0."""
+    return ca.SX(0.0) if limit is None else ca.if_else(ca.fabs(u) > limit, 1.0, 0.0)
 
 
 def _output_equilibrium(plant: Plant) -> np.ndarray:

@@ -125,7 +125,9 @@ class SimulationResult:
         return self.signal("actuator_force")
 
     def _saturation(self) -> np.ndarray | None:
-        cols = [i for i, n in enumerate(self.aux_names) if _strip(n).endswith("saturated")]
+        """Max over the controller's ``saturated [-]`` flags (any block), or None."""
+        cols = [i for i, n in enumerate(self.aux_names)
+                if _strip(n).rsplit(".", 1)[-1] == "saturated"]
         if not cols:
             return None
         return np.max(self.aux[:, cols], axis=1)

@@ -2,23 +2,52 @@
 
 This is the one place where "passive", "lqr", "lqg" and "fpl" are put
 together, so the CLI, the paper study, notebooks and tests all run the same
-designs.
+designs. Every active design drives the valve-controlled cylinder through the
+inner force loop (27) unless ``ideal_force=True``, in which case the same
+outer controller drives an ideal force actuator on the quarter car.
+
+Design choices (each one is printed in ``Design.notes``):
+
+- Force loop gain ``k_p = 300 1/s`` (time constant 3.3 ms): about 16 times the
+  LQR's crossover (18 rad/s) and above the wheel-hop mode (133 rad/s), so the
+  outer designs, made for an ideal force, keep their margins behind it.
+- Sampling: the hydraulic plant needs ``dt = 0.1 ms`` (check valves open:
+  eigenvalues near -2.5e4 1/s) and the force loop runs at 0.2 ms
+  (:func:`~suspension_ocp.models.coupled.recommended_step`); outer controllers
+  run at the same period. On the ideal-force car everything runs at 1 ms.
+- LQR weights: :func:`~suspension_ocp.synthesis.tuning.search_lqr_weights` (the
+  paper's NSGA-II stand-in) for class C at 10 m/s, used at every speed, as the
+  paper uses one LQR for its speed sweep.
+- The demand of every outer controller is clipped at the cylinder's
+  incremental authority (86 kN either way about the static load).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
-from typing import Any
+import functools
+from typing import Any, Callable
 
-from ..control.base import Controller
+from ..control.base import Controller, cascade
 from ..control.passive import passive
+from ..control.state_feedback import lqg, state_feedback
 from ..exceptions import ControllerError
+from ..models.linear import LinearSystem
 from ..models.plant import Plant
 from ..models.quarter_car import quarter_car
 from ..params import VehicleParams
+from ..synthesis.kalman import discrete_kalman, road_velocity_intensity
+from ..synthesis.lqr import LQRResult, paper_lqr
+from ..synthesis.tuning import DEFAULT_FORCE_AUTHORITY, search_lqr_weights
 
-__all__ = ["Design", "DESIGNS", "build_design", "design_names"]
+__all__ = ["Design", "DESIGNS", "build_design", "design_names", "FORCE_LOOP_GAIN",
+           "tuned_lqr"]
+
+FORCE_LOOP_GAIN = 300.0
+"""k_p of the inner force loop (27) (1/s); see the module docstring."""
+
+IDEAL_PERIOD = 1e-3
+"""Controller period and integration step on the ideal-force quarter car (s)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,9 +58,16 @@ class Design:
     ----------
     name : str
     plant : Plant
+        What :func:`~suspension_ocp.sim.simulate.simulate` runs.
     controller : Controller
+        Built for ``plant``.
     dt : float
         Plant integration step (s) that resolves the plant's fastest mode.
+    margin_plant : LinearSystem or None
+        The ideal-force quarter car, linearised: the plant seen from the force
+        command, where stability margins are evaluated.
+    margin_controller : Controller or None
+        The outer controller (force command out) built for ``margin_plant``.
     notes : tuple of str
         Design choices worth printing next to results.
     """
@@ -40,17 +76,114 @@ class Design:
     plant: Plant
     controller: Controller
     dt: float
+    margin_plant: LinearSystem | None = None
+    margin_controller: Controller | None = None
     notes: tuple[str, ...] = ()
 
 
-def _passive(vehicle: VehicleParams, actuator: Any, speed: float, road_class: str) -> Design:
+@functools.lru_cache(maxsize=16)
+def tuned_lqr(vehicle: VehicleParams, road_class: str = "C", speed: float = 10.0) -> LQRResult:
+    """The paper-style LQR baseline: weights from the grid search, as an :class:`LQRResult`."""
+    sys = quarter_car(vehicle).linearize()
+    found = search_lqr_weights(sys, roughness=road_class, speed=speed, vehicle=vehicle)
+    w = found.weights
+    return paper_lqr(sys, q1=w["q1"], q2=w["q2"], q3=w["q3"], q4=w["q4"], r=w["r"])
+
+
+def _lqr_outer(plant: Plant, vehicle: VehicleParams, speed: float, road_class: str,
+               period: float) -> Controller:
+    return state_feedback(plant, tuned_lqr(vehicle), period=period,
+                          force_limit=DEFAULT_FORCE_AUTHORITY, name="lqr")
+
+
+def _lqg_outer(plant: Plant, vehicle: VehicleParams, speed: float, road_class: str,
+               period: float) -> Controller:
+    sys = quarter_car(vehicle).linearize()
+    kf = discrete_kalman(sys, period=period,
+                         process_noise=road_velocity_intensity(road_class, speed))
+    return lqg(plant, lqr_result=tuned_lqr(vehicle), kalman_result=kf, period=period,
+               force_limit=DEFAULT_FORCE_AUTHORITY, name="lqg")
+
+
+FPL_POSITION_GAINS = dict(proportional_gain=5e4, integral_gain=1e5, derivative_gain=2.5e4)
+"""K_p0 (N/m), K_i0 (N/(m s)), K_d0 (N s/m) of the FPL's fuzzy-PID position loop.
+
+Chosen by a sweep on the ideal-force car (class C road and bump, 10 m/s; see
+docs/architecture.md): on the absolute body displacement the derivative term
+acts as a skyhook damper, trading body acceleration and tire load against
+suspension deflection; K_d0 = 2.5e4 N s/m keeps the deflection at least ~25 %
+below passive on both roads. The integral gain is small because the road's
+long waves (f0 = 0.01 Hz) move the body by centimetres that a position hold
+would turn into suspension travel. Corrections q = K0 / 12 (each gain varies
+by +/-50 % over the fuzzy universe).
+"""
+
+
+def _fpl_outer(plant: Plant, vehicle: VehicleParams, speed: float, road_class: str,
+               period: float) -> Controller:
+    from ..control.fpl import fpl
+    from ..control.fuzzy_pid import FuzzyPIDGains, fuzzy_pid_controller
+    from ..control.impedance import ImpedanceParams, impedance_controller
+
+    g = FPL_POSITION_GAINS
+    gains = dataclasses.replace(
+        FuzzyPIDGains.default(), **g,
+        proportional_correction=g["proportional_gain"] / 12,
+        integral_correction=g["integral_gain"] / 12,
+        derivative_correction=g["derivative_gain"] / 12,
+    )
+    return fpl(
+        plant,
+        lqg=_lqg_outer(plant, vehicle, speed, road_class, period),
+        impedance=impedance_controller(plant, ImpedanceParams.default(), period=period),
+        position=fuzzy_pid_controller(plant, gains, period=period, measured="body_displacement"),
+        force_limit=DEFAULT_FORCE_AUTHORITY,
+    )
+
+
+OUTER: dict[str, Callable[..., Controller]] = {
+    "lqr": _lqr_outer, "lqg": _lqg_outer, "fpl": _fpl_outer,
+}
+"""Outer (force-demand) controllers ``(plant, vehicle, speed, road_class, period)``."""
+
+
+def _passive(vehicle, actuator, speed, road_class, ideal_force) -> Design:
     plant = quarter_car(vehicle)
-    return Design("passive", plant, passive(plant), 1e-3,
-                  ("passive suspension (1): spring k_s and damper c_s only",))
+    return Design("passive", plant, passive(plant, period=IDEAL_PERIOD), IDEAL_PERIOD,
+                  notes=("passive suspension (1): spring k_s and damper c_s only",))
 
 
-DESIGNS: dict[str, Callable[..., Design]] = {"passive": _passive}
-"""Registry of design builders ``(vehicle, actuator, speed, road_class) -> Design``."""
+def _active(name: str):
+    def build(vehicle, actuator, speed, road_class, ideal_force) -> Design:
+        outer = OUTER[name]
+        qc = quarter_car(vehicle)
+        margin_ctrl = outer(qc, vehicle, speed, road_class, IDEAL_PERIOD)
+        margin_plant = qc.linearize()
+        if ideal_force:
+            return Design(name, qc, margin_ctrl, IDEAL_PERIOD, margin_plant, margin_ctrl,
+                          notes=(f"{name} on an ideal force actuator",))
+        from ..control.force_loop import force_loop
+        from ..models.coupled import hydraulic_quarter_car, recommended_step
+
+        plant = hydraulic_quarter_car(vehicle, actuator)
+        dt, period = recommended_step(plant)
+        ctrl = cascade(outer(plant, vehicle, speed, road_class, period),
+                       force_loop(plant, k_p=FORCE_LOOP_GAIN, period=period), name=name)
+        return Design(name, plant, ctrl, dt, margin_plant, margin_ctrl, notes=(
+            f"{name} force demand through the inner force loop (k_p = "
+            f"{FORCE_LOOP_GAIN:g} 1/s) and the valve-controlled cylinder",
+            f"plant step {dt * 1e3:g} ms, controller period {period * 1e3:g} ms",
+        ))
+    return build
+
+
+DESIGNS: dict[str, Callable[..., Design]] = {
+    "passive": _passive,
+    "lqr": _active("lqr"),
+    "lqg": _active("lqg"),
+    "fpl": _active("fpl"),
+}
+"""Registry of design builders ``(vehicle, actuator, speed, road_class, ideal_force)``."""
 
 
 def design_names() -> list[str]:
@@ -65,6 +198,7 @@ def build_design(
     actuator: Any = None,
     speed: float = 10.0,
     road_class: str = "C",
+    ideal_force: bool = False,
 ) -> Design:
     """Build a named design for a vehicle (default: the paper's Table 4).
 
@@ -74,15 +208,18 @@ def build_design(
         One of :func:`design_names`.
     vehicle : VehicleParams, optional
     actuator : ActuatorParams, optional
-        Hydraulic actuator parameters for the active designs.
+        Hydraulic actuator parameters of the active designs (default the
+        documented defaults of :class:`~suspension_ocp.models.hydraulic.ActuatorParams`).
     speed : float
-        Vehicle speed (m/s) the design is tuned for (road noise intensity).
+        Vehicle speed (m/s) the design is tuned for (road noise intensity of the LQG).
     road_class : str
         ISO 8608 class the design is tuned for.
+    ideal_force : bool
+        Drive an ideal force actuator instead of the hydraulic cylinder.
     """
     if name not in DESIGNS:
         raise ControllerError(
             f"unknown controller {name!r}; valid controllers are: {', '.join(DESIGNS)}"
         )
     vehicle = VehicleParams.paper() if vehicle is None else vehicle
-    return DESIGNS[name](vehicle, actuator, speed, road_class)
+    return DESIGNS[name](vehicle, actuator, speed, road_class, ideal_force)

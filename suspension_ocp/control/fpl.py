@@ -1,0 +1,122 @@
+"""The integrated fuzzy PID-LQG (FPL) position-force scheme of Figure 5.
+
+Per sample, from the plant's measurements ``y``::
+
+    z_sd  = impedance(F_dl)                 (35): desired sprung-mass correction (m)
+    e     = z_sd - y[position]              (39): position error (m)
+    F_pid = fuzzy_pid(e)                    (39)-(43): position-loop force (N)
+    F_lqg = lqg(y)                          (30)-(34): optimal force (N)
+    F_d   = clip(F_lqg + F_pid, +/- limit)  desired force of the inner loop (27)
+
+``F_d`` is this block's command; :func:`~suspension_ocp.control.base.cascade`
+puts the inner force loop (or nothing, on an ideal force actuator) behind it.
+The LQG filter takes the measured actuator force as its known input, so it
+stays consistent with the fuzzy-PID share of the force.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..exceptions import ControllerError
+from ..models.plant import Plant
+from .base import Controller, make_controller
+
+__all__ = ["fpl", "FPL_AUX"]
+
+FPL_AUX = ("z_sd [m]", "position_error [m]", "F_pid [N]", "F_lqg [N]", "Kp [N/m]",
+           "Ki [N/(m s)]", "Kd [N s/m]", "saturated [-]")
+"""Aux signals of the FPL block."""
+
+
+def fpl(
+    plant: Plant,
+    *,
+    lqg: Controller,
+    impedance: Controller,
+    position: Controller,
+    force_limit: float,
+    name: str = "fpl",
+) -> Controller:
+    """Combine the LQG, impedance and fuzzy-PID blocks into the FPL force demand.
+
+    Parameters
+    ----------
+    plant : Plant
+        Plant the blocks were built for.
+    lqg : Controller
+        Force-feedback optimal controller (no reference), command ``F_lqg`` (N).
+    impedance : Controller
+        Impedance filter (no reference) whose command is ``z_sd`` (m).
+    position : Controller
+        Fuzzy-PID position controller whose reference is the setpoint ``z_sd``
+        (m) and whose command is ``F_pid`` (N); its aux must start with
+        ``Kp, Ki, Kd`` and contain ``saturated``.
+    force_limit : float
+        Clip of the total demand (N): the actuator's incremental authority.
+    name : str
+
+    Returns
+    -------
+    Controller
+        Command ``"force_demand [N]"``; state ``[impedance, position, lqg]``;
+        aux :data:`FPL_AUX`.
+    """
+    blocks = {"lqg": lqg, "impedance": impedance, "position": position}
+    for label, block in blocks.items():
+        if block.measurement_names != plant.output_names:
+            raise ControllerError(f"{label} block {block.name!r} was built for another plant")
+        if not np.isclose(block.period, lqg.period, rtol=1e-12, atol=0.0):
+            raise ControllerError(
+                f"all FPL blocks must share one period; {label} runs at {block.period} s, "
+                f"lqg at {lqg.period} s"
+            )
+    if lqg.reference_names or impedance.reference_names:
+        raise ControllerError("the lqg and impedance blocks must take no reference")
+    if len(position.reference_names) != 1:
+        raise ControllerError("the position block must take one reference, the setpoint z_sd")
+    if not (np.isfinite(force_limit) and force_limit > 0):
+        raise ControllerError(f"force_limit must be a finite force > 0 N; got {force_limit!r}")
+    aux_pos = [a.split(" [")[0] for a in position.aux_names]
+    try:
+        i_gains = [aux_pos.index(k) for k in ("Kp", "Ki", "Kd")]
+        i_sat = aux_pos.index("saturated")
+    except ValueError:
+        raise ControllerError(
+            "the position block's aux must hold Kp, Ki, Kd and saturated (fuzzy_pid_controller)"
+        ) from None
+    measured = position.settings.get("measured")
+    if measured is None:
+        raise ControllerError("the position block's settings must name its 'measured' output")
+    i_pos = plant.output_index(measured)
+    y = ca.SX.sym("y", len(plant.output_names))
+    xi = ca.SX.sym("xi", impedance.n_states)
+    xp = ca.SX.sym("xp", position.n_states)
+    xl = ca.SX.sym("xl", lqg.n_states)
+    xi_next, z_sd, _ = impedance.step(xi, y, ca.SX(0, 1))
+    xp_next, f_pid, aux_p = position.step(xp, y, z_sd)
+    xl_next, f_lqg, _ = lqg.step(xl, y, ca.SX(0, 1))
+    total = f_lqg + f_pid
+    demand = ca.fmin(ca.fmax(total, -force_limit), force_limit)
+    saturated = ca.fmax(ca.if_else(ca.fabs(total) > force_limit, 1.0, 0.0), aux_p[i_sat])
+    error = z_sd - y[i_pos]
+    return make_controller(
+        name,
+        xc=ca.vertcat(xi, xp, xl),
+        y=y,
+        r=ca.SX.sym("r", 0),
+        xc_next=ca.vertcat(xi_next, xp_next, xl_next),
+        u=demand,
+        aux=[z_sd, error, f_pid, f_lqg, *[aux_p[i] for i in i_gains], saturated],
+        x0=np.concatenate([impedance.x0, position.x0, lqg.x0]),
+        period=lqg.period,
+        measurement_names=plant.output_names,
+        command_names=("force_demand [N]",),
+        state_names=tuple(f"impedance.{s}" for s in impedance.state_names)
+        + tuple(f"position.{s}" for s in position.state_names)
+        + tuple(f"lqg.{s}" for s in lqg.state_names),
+        aux_names=FPL_AUX,
+        settings={"lqg": dict(lqg.settings), "impedance": dict(impedance.settings),
+                  "position": dict(position.settings), "force_limit": float(force_limit)},
+    )

@@ -1,0 +1,91 @@
+"""Helpers for users' own test suites (pytest or plain ``unittest``).
+
+``assert_margins`` turns the stability-margin requirements of a design into
+one assertion, so a CI job fails with a message naming every violated margin::
+
+    from suspension_ocp.testing import assert_margins
+
+    def test_my_design_is_robust():
+        design = h2_state_feedback(sys, roughness="C", speed=10.0)
+        assert_margins(design, min_gain_margin_db=6, min_phase_margin_deg=45)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .exceptions import SuspensionOCPError
+from .synthesis.margins import Margins, MarginTable, loop_margins, margin_check
+
+__all__ = ["assert_margins"]
+
+
+def assert_margins(
+    design_or_margins: Any,
+    *,
+    min_gain_margin_db: float | None = 6.0,
+    min_phase_margin_deg: float | None = 45.0,
+    min_delay_margin_ms: float | None = 5.0,
+    max_sensitivity_peak: float | None = None,
+    period: float | None = None,
+) -> None:
+    """Raise ``AssertionError`` listing every margin below its requirement.
+
+    Parameters
+    ----------
+    design_or_margins : Margins, MarginTable, tuple or design
+        * :class:`~suspension_ocp.synthesis.margins.Margins` (from
+          :func:`loop_margins`), checked as is;
+        * a :class:`MarginTable` (from :func:`robust_margins`): every row is
+          checked and the messages name the operating point;
+        * a ``(plant, controller)`` tuple, passed to :func:`loop_margins`;
+        * a design with attributes ``system`` and ``K`` (e.g. an
+          :class:`~suspension_ocp.synthesis.tuning.H2Design`), ``u = -K x``.
+    min_gain_margin_db : float or None
+        Required gain margin both ways (dB); default 6 dB (a factor 2 up and
+        down). ``None`` skips the check.
+    min_phase_margin_deg : float or None
+        Required phase margin (deg); default 45.
+    min_delay_margin_ms : float or None
+        Required delay margin (ms); default 5 ms (a few samples of a 1 kHz loop).
+    max_sensitivity_peak : float or None
+        Largest acceptable ``Ms``; default: not checked.
+    period : float or None
+        Sampling period (s) used when the margins are computed here.
+
+    Raises
+    ------
+    AssertionError
+        With one line per violated margin.
+    """
+    requirements = dict(
+        min_gain_margin_db=min_gain_margin_db,
+        min_phase_margin_deg=min_phase_margin_deg,
+        min_delay_margin_s=None if min_delay_margin_ms is None else min_delay_margin_ms * 1e-3,
+        max_sensitivity_peak=max_sensitivity_peak,
+    )
+    if isinstance(design_or_margins, MarginTable):
+        problems = []
+        for row in design_or_margins.rows:
+            for msg in margin_check(row.margins, **requirements):
+                problems.append(
+                    f"sprung mass {row.sprung_mass:g} kg (x{row.sprung_mass_factor:g}), "
+                    f"{row.speed:g} m/s: {msg}"
+                )
+    else:
+        problems = margin_check(_margins_of(design_or_margins, period), **requirements)
+    if problems:
+        raise AssertionError("stability margins violated:\n  " + "\n  ".join(problems))
+
+
+def _margins_of(obj: Any, period: float | None) -> Margins:
+    if isinstance(obj, Margins):
+        return obj
+    if isinstance(obj, tuple) and len(obj) == 2:
+        return loop_margins(obj[0], obj[1], period=period)
+    if hasattr(obj, "system") and hasattr(obj, "K"):
+        return loop_margins(obj.system, obj.K, period=period)
+    raise SuspensionOCPError(
+        "design_or_margins must be Margins, a MarginTable, a (plant, controller) tuple or a "
+        f"design with .system and .K; got {type(obj).__name__}"
+    )
