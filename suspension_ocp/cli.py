@@ -107,6 +107,37 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_actuator(args: argparse.Namespace) -> int:
+    from .studies.actuator import force_step_response, force_velocity_envelope, report_text
+
+    if not (args.report or args.figures):
+        raise SuspensionOCPError(
+            "nothing to do; pass --report to print the actuator table and/or "
+            "--figures DIR to write the figures"
+        )
+    vehicle = _vehicle(args)
+    actuator = _actuator(args)
+    if args.report:
+        print(report_text(vehicle, actuator))
+    if args.figures:
+        import numpy as np
+
+        from .plotting import plot_force_step, plot_force_velocity_envelope, save_figure
+
+        k_p, step = 300.0, 30e3
+        res = force_step_response(vehicle=vehicle, actuator=actuator, k_p=k_p, step=step)
+        out = Path(args.figures)
+        paths = [save_figure(plot_force_step(res, k_p=k_p, step=step),
+                             out / "actuator_force_step.png")]
+        env = force_velocity_envelope(actuator, velocities=np.linspace(-6.0, 6.0, 241),
+                                      vehicle=vehicle)
+        paths.append(save_figure(plot_force_velocity_envelope(env),
+                                 out / "actuator_envelope.png"))
+        for path in paths:
+            print(f"wrote {path}")
+    return 0
+
+
 def _build_parser() -> argparse.ArgumentParser:
     from .studies.designs import design_names
 
@@ -133,6 +164,14 @@ def _build_parser() -> argparse.ArgumentParser:
     par = sub.add_parser("params", help="print or write the default parameters")
     par.add_argument("--write", default=None, help="write them to this TOML file")
     par.set_defaults(func=_cmd_params)
+
+    act = sub.add_parser("actuator", help="hydraulic actuator limits and figures")
+    act.add_argument("--report", action="store_true", help="print the actuator's limits")
+    act.add_argument("--vehicle", default=None,
+                     help="parameter TOML with [vehicle] and [actuator] tables")
+    act.add_argument("--figures", default=None,
+                     help="write actuator_force_step.png and actuator_envelope.png here")
+    act.set_defaults(func=_cmd_actuator)
 
     rep = sub.add_parser("reproduce", help="run the paper's study and write results/")
     rep.add_argument("--out", default="results", help="output folder")

@@ -20,6 +20,8 @@ __all__ = [
     "plot_speed_sweep",
     "save_figure",
     "DEFAULT_SIGNALS",
+    "plot_force_step",
+    "plot_force_velocity_envelope",
 ]
 
 DEFAULT_SIGNALS = (
@@ -154,3 +156,102 @@ def save_figure(fig: Any, path: str | Path, *, dpi: int = 120) -> Path:
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
+
+
+def _force_demand_label(result: Any) -> str:
+    from .exceptions import SimulationError
+
+    names = [n for n in result.aux_names if n.split(" [")[0].endswith("force_demand")]
+    if not names:
+        raise SimulationError(
+            "result has no force-demand aux signal ('<block>.force_demand [N]'); pass the "
+            "result of suspension_ocp.studies.actuator.force_step_response"
+        )
+    return names[0]
+
+
+def plot_force_step(result: Any, *, k_p: float, step: float, fig: Any = None) -> Any:
+    """Force-loop step response: demand, actual force and the ideal first order of (27).
+
+    The ideal response is ``F_d (1 - exp(-k_p (t - t_on)))`` from the first sample
+    where the demand is nonzero (``t_on``); its 63 % point is marked at
+    ``t_on + 1/k_p``. A second panel shows the spool position.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        From :func:`~suspension_ocp.studies.actuator.force_step_response`.
+    k_p : float
+        Force-error gain of (27) (1/s) the loop was built with.
+    step : float
+        Demanded force increment (N).
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw on (empty); default a new one.
+    """
+    t = np.asarray(result.time)
+    demand = result.signal(_force_demand_label(result))
+    force = result.signal("actuator_force")
+    on = np.flatnonzero(demand != 0.0)
+    t_on = float(t[on[0]]) if on.size else 0.0
+    ideal = np.where(t >= t_on, step * (1.0 - np.exp(-k_p * np.clip(t - t_on, 0.0, None))), 0.0)
+    if fig is None:
+        fig = plt.figure(figsize=(8, 5), layout="constrained")
+    ax_f, ax_v = fig.subplots(2, 1, sharex=True, height_ratios=(2, 1))
+    ms = t * 1e3
+    ax_f.plot(ms, demand * 1e-3, "k--", lw=1.0, label="demand F_d")
+    ax_f.plot(ms, ideal * 1e-3, color="C1", lw=1.6, alpha=0.8,
+              label=f"ideal (27): F_d (1 - exp(-k_p t)), k_p = {k_p:g} 1/s")
+    ax_f.plot(ms, force * 1e-3, color="C0", lw=1.0, label="actual force F")
+    t63 = (t_on + 1.0 / k_p) * 1e3
+    ax_f.axvline(t63, color="0.5", lw=0.8, ls=":")
+    ax_f.annotate("t_on + 1/k_p", (t63, (1 - np.exp(-1.0)) * step * 1e-3),
+                  xytext=(6, 0), textcoords="offset points", fontsize="small", va="center")
+    ax_f.set_ylabel("force increment [kN]")
+    ax_f.grid(True, alpha=0.3)
+    ax_f.legend(loc="lower right" if step >= 0 else "upper right", fontsize="small")
+    if result.has_signal("spool_position"):
+        ax_v.plot(ms, result.signal("spool_position") * 1e3, color="C2", lw=1.0)
+        ax_v.set_ylabel("spool x_v [mm]")
+    ax_v.grid(True, alpha=0.3)
+    ax_v.set_xlabel("time [ms]")
+    ax_f.set_title(f"force loop step response: {step * 1e-3:g} kN about the static force")
+    return fig
+
+
+def plot_force_velocity_envelope(env: Mapping[str, Any], fig: Any = None) -> Any:
+    """Steady-state force-velocity envelope of the cylinder, full spool either way.
+
+    Total force on the masses on the left axis (push positive, pull negative),
+    the increment about the static force F_0 on the right axis; the area between
+    the two curves is what the actuator can hold at each piston velocity.
+
+    Parameters
+    ----------
+    env : dict
+        From :func:`~suspension_ocp.studies.actuator.force_velocity_envelope`.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw on (empty); default a new one.
+    """
+    v = np.asarray(env["velocity [m/s]"], float)
+    push = np.asarray(env["push_force [N]"], float)
+    pull = -np.asarray(env["pull_force [N]"], float)
+    f0 = float(env["static_force [N]"])
+    if fig is None:
+        fig = plt.figure(figsize=(7, 4.5), layout="constrained")
+    ax = fig.subplots()
+    ax.fill_between(v, pull * 1e-3, push * 1e-3, where=push >= pull, color="C0", alpha=0.12,
+                    label="attainable force")
+    ax.plot(v, push * 1e-3, color="C3", lw=1.4, label="max push (spool +x_v,max)")
+    ax.plot(v, pull * 1e-3, color="C0", lw=1.4, label="max pull (spool -x_v,max)")
+    ax.axhline(f0 * 1e-3, color="k", lw=0.9, ls="--",
+               label=f"static force F_0 = {f0 * 1e-3:.1f} kN")
+    ax.axhline(0.0, color="0.4", lw=0.6)
+    ax.axvline(0.0, color="0.4", lw=0.6)
+    ax.set_xlabel("piston velocity v_p = dz_s - dz_u [m/s] (extension > 0)")
+    ax.set_ylabel("total cylinder force [kN]")
+    sec = ax.secondary_yaxis("right", functions=(lambda f: f - f0 * 1e-3, lambda f: f + f0 * 1e-3))
+    sec.set_ylabel("increment about F_0 [kN]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower left", fontsize="small")
+    ax.set_title("steady-state force-velocity envelope")
+    return fig

@@ -100,9 +100,12 @@ def test_fpl_demand_is_the_clipped_sum_of_its_blocks(designs):
         names = [a.split(" [")[0] for a in fpl.aux_names]
         f_pid, f_lqg = aux[names.index("F_pid")], aux[names.index("F_lqg")]
         assert u[0] == pytest.approx(np.clip(f_pid + f_lqg, -86e3, 86e3), rel=1e-12)
-        # (39): the position error is z_sd minus the measured body displacement.
+        # (39): the position error is z_sd minus the washout-filtered body displacement
+        # (measured value minus the washout's low-pass state).
+        i_w = fpl.state_names.index("washout.lowpass_position [m]")
+        z_hp = y[d.plant.output_index("body_displacement")] - xc[i_w]
         assert aux[names.index("position_error")] == pytest.approx(
-            aux[names.index("z_sd")] - y[d.plant.output_index("body_displacement")], rel=1e-12)
+            aux[names.index("z_sd")] - z_hp, rel=1e-12)
 
 
 def test_unknown_design_lists_the_valid_ones():
@@ -137,3 +140,18 @@ def test_force_stays_inside_the_cylinder_envelope(table5, road, name, vehicle):
     m = table5[(name, road)]
     assert m["max_actuator_force"] <= 5.67e-3 * 2.5e7
     assert m["min_actuator_force"] >= -1.26e-3 * 2.5e7
+
+
+def test_fpl_stationary_loop_keeps_deflection_below_passive(plant):
+    """Over the stationary road (long waves included) the linearised FPL loop still
+    reduces the deflection: the position loop must not hold the body against the road."""
+    from suspension_ocp.synthesis.tuning import closed_loop_rms, controller_rms
+
+    d = build_design("fpl", ideal_force=True)
+    lin = plant.linearize()
+    fpl = controller_rms(lin, d.margin_controller, roughness="C", speed=10.0)
+    ps = closed_loop_rms(lin, np.zeros((1, 4)), roughness="C", speed=10.0)
+    for k in ("body_accel", "suspension_deflection", "dynamic_tire_load"):
+        assert fpl[k] < ps[k], k
+    # 3 sigma of the force within the incremental authority (86 kN).
+    assert 3 * fpl["actuator_force"] < 86e3

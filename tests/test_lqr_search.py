@@ -63,3 +63,17 @@ def test_impossible_margin_floor_raises(plant):
     with pytest.raises(InfeasibleDesignError, match="relax a margin"):
         search_lqr_weights(plant.linearize(), min_delay_margin_s=10.0,
                            log10_q1=(4,), log10_q2=(4,), q4_values=(0.0,), r_values=(1e-8,))
+
+
+def test_controller_rms_of_a_sampled_lqr_matches_the_continuous_lyapunov(plant, search):
+    """At 0.2 ms sampling the discrete loop approaches the continuous one."""
+    from suspension_ocp.control.state_feedback import state_feedback
+    from suspension_ocp.synthesis.tuning import closed_loop_rms, controller_rms
+
+    sys = plant.linearize()
+    ctrl = state_feedback(plant, search.K, period=2e-4)
+    got = controller_rms(sys, ctrl, roughness="C", speed=10.0)
+    want = closed_loop_rms(sys, search.K, roughness="C", speed=10.0)
+    # One-sample delay of 0.2 ms against a 18 rad/s crossover: ~0.4 % phase; 2 % allows it.
+    for k in want:
+        assert got[k] == pytest.approx(want[k], rel=0.02), k

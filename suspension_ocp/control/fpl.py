@@ -3,7 +3,7 @@
 Per sample, from the plant's measurements ``y``::
 
     z_sd  = impedance(F_dl)                 (35): desired sprung-mass correction (m)
-    e     = z_sd - y[position]              (39): position error (m)
+    e     = z_sd - hp(y[position])          (39): position error (m), hp: washout
     F_pid = fuzzy_pid(e)                    (39)-(43): position-loop force (N)
     F_lqg = lqg(y)                          (30)-(34): optimal force (N)
     F_d   = clip(F_lqg + F_pid, +/- limit)  desired force of the inner loop (27)
@@ -37,6 +37,7 @@ def fpl(
     impedance: Controller,
     position: Controller,
     force_limit: float,
+    washout_frequency: float | None = None,
     name: str = "fpl",
 ) -> Controller:
     """Combine the LQG, impedance and fuzzy-PID blocks into the FPL force demand.
@@ -55,6 +56,12 @@ def fpl(
         ``Kp, Ki, Kd`` and contain ``saturated``.
     force_limit : float
         Clip of the total demand (N): the actuator's incremental authority.
+    washout_frequency : float, optional
+        Corner (Hz) of a first-order high-pass applied to the position signal
+        before the position loop. An inertial body displacement comes from
+        integrating an accelerometer and is only known above such a corner;
+        without it the loop holds the body against the road's long waves
+        (f0 = 0.01 Hz) and turns them into suspension travel. None: no filter.
     name : str
 
     Returns
@@ -90,33 +97,49 @@ def fpl(
     if measured is None:
         raise ControllerError("the position block's settings must name its 'measured' output")
     i_pos = plant.output_index(measured)
+    if washout_frequency is not None and not (np.isfinite(washout_frequency)
+                                              and washout_frequency > 0):
+        raise ControllerError(
+            f"washout_frequency must be a finite frequency > 0 Hz or None; got "
+            f"{washout_frequency!r}"
+        )
     y = ca.SX.sym("y", len(plant.output_names))
     xi = ca.SX.sym("xi", impedance.n_states)
     xp = ca.SX.sym("xp", position.n_states)
     xl = ca.SX.sym("xl", lqg.n_states)
+    xw = ca.SX.sym("xw", 0 if washout_frequency is None else 1)
+    y_pos = y
+    xw_next = ca.SX(0, 1)
+    if washout_frequency is not None:
+        # Exact ZOH discretisation of s / (s + w): output u - lowpass(u).
+        a = float(np.exp(-2 * np.pi * washout_frequency * lqg.period))
+        y_pos = ca.vertcat(y[:i_pos], y[i_pos] - xw[0], y[i_pos + 1:])
+        xw_next = a * xw + (1 - a) * y[i_pos]
     xi_next, z_sd, _ = impedance.step(xi, y, ca.SX(0, 1))
-    xp_next, f_pid, aux_p = position.step(xp, y, z_sd)
+    xp_next, f_pid, aux_p = position.step(xp, y_pos, z_sd)
     xl_next, f_lqg, _ = lqg.step(xl, y, ca.SX(0, 1))
     total = f_lqg + f_pid
     demand = ca.fmin(ca.fmax(total, -force_limit), force_limit)
     saturated = ca.fmax(ca.if_else(ca.fabs(total) > force_limit, 1.0, 0.0), aux_p[i_sat])
-    error = z_sd - y[i_pos]
+    error = z_sd - y_pos[i_pos]
     return make_controller(
         name,
-        xc=ca.vertcat(xi, xp, xl),
+        xc=ca.vertcat(xi, xp, xl, xw),
         y=y,
         r=ca.SX.sym("r", 0),
-        xc_next=ca.vertcat(xi_next, xp_next, xl_next),
+        xc_next=ca.vertcat(xi_next, xp_next, xl_next, xw_next),
         u=demand,
         aux=[z_sd, error, f_pid, f_lqg, *[aux_p[i] for i in i_gains], saturated],
-        x0=np.concatenate([impedance.x0, position.x0, lqg.x0]),
+        x0=np.concatenate([impedance.x0, position.x0, lqg.x0, np.zeros(xw.numel())]),
         period=lqg.period,
         measurement_names=plant.output_names,
         command_names=("force_demand [N]",),
         state_names=tuple(f"impedance.{s}" for s in impedance.state_names)
         + tuple(f"position.{s}" for s in position.state_names)
-        + tuple(f"lqg.{s}" for s in lqg.state_names),
+        + tuple(f"lqg.{s}" for s in lqg.state_names)
+        + (("washout.lowpass_position [m]",) if washout_frequency is not None else ()),
         aux_names=FPL_AUX,
         settings={"lqg": dict(lqg.settings), "impedance": dict(impedance.settings),
-                  "position": dict(position.settings), "force_limit": float(force_limit)},
+                  "position": dict(position.settings), "force_limit": float(force_limit),
+                  "washout_frequency_hz": washout_frequency},
     )

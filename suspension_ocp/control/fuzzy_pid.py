@@ -35,6 +35,8 @@ with ``e = r - z_s`` positive gains are stabilising.
 
 from __future__ import annotations
 
+import math
+
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
@@ -102,6 +104,8 @@ class FuzzyPIDGains(ParamsBase):
         Saturation of the commanded force, ``|F| <= F_max`` (N).
     derivative_filter_time : float
         ``T_f`` (s) of the derivative filter ``s / (T_f s + 1)``; 0 = raw difference.
+    integral_leak_frequency : float
+        Corner (Hz) of a leaky integral; 0 (default) = a pure integrator.
     """
 
     toml_table: ClassVar[str] = "fuzzy_pid"
@@ -126,6 +130,11 @@ class FuzzyPIDGains(ParamsBase):
     """F_max, saturation of the force command (N)."""
     derivative_filter_time: float = quantity("s", _DESIGN + "5e-3", strict=False)
     """T_f, time constant of the derivative filter (s)."""
+
+    integral_leak_frequency: float = quantity(
+        "Hz", "0: a pure integrator; > 0: the integral forgets with this corner, for "
+        "position signals without DC (washout-filtered)", minimum=0.0, strict=False)
+    """Leak corner of the integral (Hz): I_k+1 = exp(-2 pi f T) I_k + T e_k; 0 = none."""
 
     def _check(self) -> None:
         span = max(abs(v) for v in FUZZY_UNIVERSE)
@@ -173,6 +182,7 @@ class FuzzyPIDGains(ParamsBase):
             error_rate_quantization=60.0,
             force_limit=86.0e3,
             derivative_filter_time=5.0e-3,
+            integral_leak_frequency=0.0,
         )
 
 
@@ -216,10 +226,11 @@ def _step_expressions(
     ki = g.integral_gain + dki * g.integral_correction
     kd = g.derivative_gain + dkd * g.derivative_correction
     f_max = g.force_limit
-    integral_c = integral + t * e
+    leak = math.exp(-2 * math.pi * g.integral_leak_frequency * t)
+    integral_c = leak * integral + t * e
     v_c = kp * e + ki * integral_c + kd * d
     hold = ca.logic_and(ca.fabs(v_c) > f_max, e * v_c > 0)
-    integral_next = ca.if_else(hold, integral, integral_c)
+    integral_next = ca.if_else(hold, leak * integral, integral_c)
     v = kp * e + ki * integral_next + kd * d
     force = ca.fmin(ca.fmax(v, -f_max), f_max)
     saturated = ca.if_else(ca.fabs(v) > f_max, 1.0, 0.0)

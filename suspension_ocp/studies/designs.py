@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from ..control.base import Controller, cascade
 from ..control.passive import passive
@@ -108,14 +109,24 @@ def _lqg_outer(plant: Plant, vehicle: VehicleParams, speed: float, road_class: s
 FPL_POSITION_GAINS = dict(proportional_gain=5e4, integral_gain=1e5, derivative_gain=2.5e4)
 """K_p0 (N/m), K_i0 (N/(m s)), K_d0 (N s/m) of the FPL's fuzzy-PID position loop.
 
-Chosen by a sweep on the ideal-force car (class C road and bump, 10 m/s; see
-docs/architecture.md): on the absolute body displacement the derivative term
-acts as a skyhook damper, trading body acceleration and tire load against
-suspension deflection; K_d0 = 2.5e4 N s/m keeps the deflection at least ~25 %
-below passive on both roads. The integral gain is small because the road's
-long waves (f0 = 0.01 Hz) move the body by centimetres that a position hold
-would turn into suspension travel. Corrections q = K0 / 12 (each gain varies
-by +/-50 % over the fuzzy universe).
+Chosen by a sweep on the ideal-force car (class C road and bump, 10 m/s, and
+the stationary linearised loop; see docs/architecture.md): on the body
+displacement the derivative term acts as a skyhook damper, trading body
+acceleration and tire load against suspension deflection; K_d0 = 2.5e4 N s/m
+keeps the deflection at least ~25 % below passive on both roads. Corrections
+q = K0 / 12 (each gain varies by +/-50 % over the fuzzy universe).
+"""
+
+FPL_WASHOUT_HZ = 0.3
+"""Washout of the body displacement and leak of the position integral (Hz).
+
+The position loop reads the body displacement through a first-order
+high-pass: an inertial displacement comes from integrating an accelerometer
+and is only known above such a corner. Without it the loop holds the body
+against the road's long waves (f0 = 0.01 Hz, about 6 cm RMS at 10 m/s): the
+stationary linearised loop then shows 30 mm RMS deflection and 170 kN RMS
+force, which a 10 s record starting on a level road hides. The integral leaks
+at the same corner, since a high-passed signal has no DC for it to remove.
 """
 
 
@@ -131,6 +142,7 @@ def _fpl_outer(plant: Plant, vehicle: VehicleParams, speed: float, road_class: s
         proportional_correction=g["proportional_gain"] / 12,
         integral_correction=g["integral_gain"] / 12,
         derivative_correction=g["derivative_gain"] / 12,
+        integral_leak_frequency=FPL_WASHOUT_HZ,
     )
     return fpl(
         plant,
@@ -138,6 +150,7 @@ def _fpl_outer(plant: Plant, vehicle: VehicleParams, speed: float, road_class: s
         impedance=impedance_controller(plant, ImpedanceParams.default(), period=period),
         position=fuzzy_pid_controller(plant, gains, period=period, measured="body_displacement"),
         force_limit=DEFAULT_FORCE_AUTHORITY,
+        washout_frequency=FPL_WASHOUT_HZ,
     )
 
 

@@ -90,6 +90,7 @@ __all__ = [
     "nsga2_lqr_tuning",
     "LQRWeightSearch",
     "search_lqr_weights",
+    "controller_rms",
 ]
 
 QUANTITIES = ("body_accel", "suspension_deflection", "dynamic_tire_load", "actuator_force")
@@ -1594,3 +1595,103 @@ def search_lqr_weights(
         f"{min_delay_margin_s * 1e3:g} ms); {len(ranked)} of {evaluated} met the bounds; "
         "relax a margin or widen the grid"
     )
+
+
+def controller_rms(
+    sys: LinearSystem,
+    controller: Any,
+    *,
+    roughness: str | float,
+    speed: float,
+    cutoff_frequency: float = 0.01,
+) -> dict[str, float]:
+    """Stationary RMS of the four design quantities under a discrete dynamic controller.
+
+    The counterpart of :func:`closed_loop_rms` for any project
+    :class:`~suspension_ocp.control.base.Controller` (LQG, FPL...), linearised
+    at its initial state. The road is the paper's first-order filtered noise
+    (9), ``dz_r = -2 pi f0 z_r + sigma w``, carried as an extra state so that
+    measurements holding the road height (the absolute body displacement of
+    the FPL's position loop) stay stationary. The plant is discretised at the
+    controller period (ZOH for the force, Van Loan for the noise), the loop
+    closed with the simulator's timing (``y_k = C x_k + D u_{k-1}``) and the
+    discrete Lyapunov equation solved.
+
+    Conventions, shared with :func:`closed_loop_rms`: the tire load is taken
+    without its white road-velocity feedthrough ``-c_t w``; likewise the
+    sensors do not see the white part of the road velocity (only
+    ``-2 pi f0 z_r``). Both are approximations for the dynamic-tire-load
+    sensor of the impedance block.
+
+    Parameters
+    ----------
+    sys : LinearSystem
+        Linearised plant seen from the force command (the ideal-force car).
+    controller : Controller
+        Discrete controller built for a plant with ``sys``'s outputs.
+    roughness : str or float
+        ISO 8608 class or ``G_q(n0)`` (m^3).
+    speed : float
+        Vehicle speed (m/s).
+    cutoff_frequency : float
+        Lower cut-off ``f0`` of the road filter (Hz), the paper's 0.01 Hz.
+
+    Returns
+    -------
+    dict
+        ``{quantity: rms}`` for :data:`QUANTITIES`, SI units.
+    """
+    from .kalman import van_loan
+    from .margins import _controller_matrices
+
+    ch = _channels(sys, road_velocity_psd(roughness, speed))
+    f0 = _positive("cutoff_frequency", cutoff_frequency, "Hz")
+    kind, mats, period, idx = _controller_matrices(sys, controller, None, None)
+    if kind != "dynamic" or period is None:
+        raise SynthesisError("controller_rms needs a discrete Controller; for a static gain "
+                             "use closed_loop_rms")
+    Ac, Bc, Cc, Dc = mats
+    n, nc = sys.n_states, Ac.shape[0]
+    names = [w.split(" [")[0] for w in sys.disturbance_names]
+    e_v = sys.E[:, names.index("road_velocity")]
+    f_h = sys.F[:, names.index("road_height")]
+    f_v = sys.F[:, names.index("road_velocity")]
+    alpha = 2 * math.pi * f0
+    # Augmented plant, state [x, z_r]: dz_r = -alpha z_r + sigma w.
+    na = n + 1
+    A = np.zeros((na, na))
+    A[:n, :n], A[:n, n], A[n, n] = sys.A, -alpha * e_v, -alpha
+    B = np.vstack([sys.B, [[0.0]]])
+    g = np.concatenate([e_v, [1.0]]) * (ch.noise @ e_v) / (e_v @ e_v)
+    C = np.hstack([sys.C, (f_h - alpha * f_v)[:, None]])[idx]
+    D = sys.D[idx]
+    M = np.zeros((na + 1, na + 1))
+    M[:na, :na], M[:na, na:] = A, B
+    E = sla.expm(M * period)
+    Ad, Bd = E[:na, :na], E[:na, na:]
+    _, Qd = van_loan(A, np.outer(g, g), period)
+    Ux = np.hstack([Dc @ C, Cc, Dc @ D])  # u_k as a row of z = [x, z_r, xc, u_prev]
+    Phi = np.vstack([
+        np.hstack([Ad, np.zeros((na, nc)), np.zeros((na, 1))]) + Bd @ Ux,
+        np.hstack([Bc @ C, Ac, Bc @ D]),
+        Ux,
+    ])
+    if np.max(np.abs(np.linalg.eigvals(Phi))) >= 1.0:
+        raise SynthesisError(f"the closed loop with controller {controller.name!r} is unstable")
+    Qz = np.zeros_like(Phi)
+    Qz[:na, :na] = Qd
+    P = sla.solve_discrete_lyapunov(Phi, Qz)
+    out = {}
+    for name in QUANTITIES:
+        base = np.concatenate([ch.c[name], [-alpha * _road_velocity_row(sys, name)]])
+        row = np.concatenate([base, np.zeros(nc + 1)]) + ch.d[name] @ Ux
+        out[name] = float(math.sqrt(max(row @ P @ row, 0.0)))
+    return out
+
+
+def _road_velocity_row(sys: LinearSystem, name: str) -> float:
+    """Road-velocity feedthrough of a quantity, except the tire load's (by convention)."""
+    if name in ("dynamic_tire_load", "actuator_force"):
+        return 0.0
+    k = [w.split(" [")[0] for w in sys.disturbance_names].index("road_velocity")
+    return float(sys.F[sys.output_index(name), k])
