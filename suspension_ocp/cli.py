@@ -43,9 +43,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     actuator = _actuator(args)
     road_name = "file" if args.road_file else args.road
     design = build_design(args.controller, vehicle=vehicle, actuator=actuator,
-                          speed=args.speed, road_class=_road_class(road_name))
+                          speed=args.speed, road_class=_road_class(road_name),
+                          ideal_force=args.ideal_force)
+    road_dt = args.road_dt if road_name.startswith("iso-") else design.dt
     road = road_from_name(road_name, speed=args.speed, duration=args.duration,
-                          dt=design.dt, seed=args.seed, road_file=args.road_file)
+                          dt=road_dt, seed=args.seed, road_file=args.road_file)
     result = simulate(design.plant, design.controller, road, dt=design.dt,
                       duration=min(args.duration, float(road.time[-1])))
     settings = {
@@ -55,6 +57,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "duration": float(result.metadata["duration_s"]),
         "seed": args.seed,
         "dt": design.dt,
+        "road_dt": road_dt,
+        "ideal_force": args.ideal_force,
         "vehicle": args.vehicle or "paper (Table 4)",
     }
     if args.plot:
@@ -138,6 +142,102 @@ def _cmd_actuator(args: argparse.Namespace) -> int:
     return 0
 
 
+def _active_design(args: argparse.Namespace, speed: float | None = None):
+    from .studies.designs import build_design
+
+    if args.controller == "passive":
+        raise SuspensionOCPError("margins need an active controller (lqr, lqg or fpl); "
+                                 "the passive suspension has no loop to break")
+    return build_design(args.controller, vehicle=_vehicle(args),
+                        speed=args.speed if speed is None else speed,
+                        road_class=_road_class(args.road), ideal_force=True)
+
+
+def _cmd_margins(args: argparse.Namespace) -> int:
+    from .models.quarter_car import quarter_car
+    from .synthesis.margins import loop_margins, margin_check, robust_margins
+
+    bounds = dict(min_gain_margin_db=args.min_gain_margin_db,
+                  min_phase_margin_deg=args.min_phase_margin_deg,
+                  min_delay_margin_s=args.min_delay_margin_ms * 1e-3,
+                  max_sensitivity_peak=args.max_sensitivity_peak)
+    design = _active_design(args)
+    margins = loop_margins(design.margin_plant, design.margin_controller)
+    print(f"{args.controller}: loop broken at the force command (ideal-force quarter car, "
+          f"linearised; controller sampled at {design.margin_controller.period * 1e3:g} ms)")
+    print(margins.summary())
+    violations = [f"nominal: {v}" for v in margin_check(margins, **bounds)]
+    if args.robust:
+        nominal = _vehicle(args)
+        controllers: dict[float, object] = {}
+
+        def build(vehicle, speed):
+            if speed not in controllers:
+                controllers[speed] = _active_design(args, speed).margin_controller
+            return quarter_car(vehicle).linearize(), controllers[speed]
+
+        table = robust_margins(build, vehicle=nominal)
+        print("\nrobustness: the design for each speed on sprung masses from -30 % to +30 %")
+        print(table.summary())
+        for row in table.rows:
+            violations += [f"m_s x{row.sprung_mass_factor:g}, {row.speed:g} m/s: {v}"
+                           for v in margin_check(row.margins, **bounds)]
+    if violations:
+        print("\nFAILED margin check:")
+        for v in violations:
+            print(f"  {v}")
+        return 1
+    print("\nall margins meet their bounds")
+    return 0
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .models.quarter_car import quarter_car
+    from .plotting import plot_pareto, save_figure
+    from .studies.designs import build_design, tuned_lqr
+    from .synthesis.tuning import (
+        closed_loop_rms,
+        controller_rms,
+        h2_state_feedback,
+        inverse_lqr,
+        pareto_front,
+    )
+
+    vehicle = _vehicle(args)
+    sys_lin = quarter_car(vehicle).linearize()
+    road_class = _road_class(args.road)
+    bounds = dict(max_deflection_rms=args.max_deflection_rms,
+                  max_tire_load_rms=args.max_tire_load_rms, max_force_rms=args.max_force_rms)
+    design = h2_state_feedback(sys_lin, roughness=road_class, speed=args.speed,
+                               vehicle=vehicle, **bounds)
+    print(design.summary())
+    inv = inverse_lqr(sys_lin, design.K, structure="paper")
+    print(inv.summary())
+    if args.pareto:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        front = pareto_front(sys_lin, roughness=road_class, speed=args.speed,
+                             tire_load_bounds=args.pareto,
+                             max_deflection_rms=args.max_deflection_rms,
+                             max_force_rms=args.max_force_rms, vehicle=vehicle, progress=True)
+        csv_path = front.to_csv(out / "pareto.csv")
+        zero = np.zeros((1, sys_lin.n_states))
+        points = {"PS": closed_loop_rms(sys_lin, zero, roughness=road_class, speed=args.speed),
+                  "LQR": closed_loop_rms(sys_lin, tuned_lqr(vehicle).K, roughness=road_class,
+                                         speed=args.speed)}
+        fpl = build_design("fpl", vehicle=vehicle, speed=args.speed, road_class=road_class,
+                           ideal_force=True)
+        points["FPL"] = controller_rms(sys_lin, fpl.margin_controller, roughness=road_class,
+                                       speed=args.speed)
+        markers = {k: (v["body_accel"], v["dynamic_tire_load"]) for k, v in points.items()}
+        ax = plot_pareto(front, markers=markers)
+        png = save_figure(ax.figure, out / "pareto.png")
+        print(f"wrote {csv_path} and {png}")
+    return 0
+
+
 def _build_parser() -> argparse.ArgumentParser:
     from .studies.designs import design_names
 
@@ -155,6 +255,10 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--speed", type=float, default=10.0, help="vehicle speed [m/s]")
     sim.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     sim.add_argument("--seed", type=int, default=0, help="random road seed")
+    sim.add_argument("--road-dt", type=float, default=0.01,
+                     help="step of the random road [s] (the paper's 0.01 s; interpolated)")
+    sim.add_argument("--ideal-force", action="store_true",
+                     help="drive an ideal force actuator instead of the hydraulic cylinder")
     sim.add_argument("--vehicle", default=None, help="parameter TOML (see `params --write`)")
     sim.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     sim.add_argument("--plot", default=None, help="write the time-series figure (PNG)")
@@ -172,6 +276,35 @@ def _build_parser() -> argparse.ArgumentParser:
     act.add_argument("--figures", default=None,
                      help="write actuator_force_step.png and actuator_envelope.png here")
     act.set_defaults(func=_cmd_actuator)
+
+    mar = sub.add_parser("margins", help="stability margins of a design; exit 1 if a bound "
+                                          "is violated")
+    mar.add_argument("--controller", default="lqg", choices=design_names())
+    mar.add_argument("--speed", type=float, default=10.0, help="design speed [m/s]")
+    mar.add_argument("--road", default="iso-c", help="design road class (iso-a ... iso-h)")
+    mar.add_argument("--vehicle", default=None, help="parameter TOML")
+    mar.add_argument("--min-gain-margin-db", type=float, default=6.0)
+    mar.add_argument("--min-phase-margin-deg", type=float, default=45.0)
+    mar.add_argument("--min-delay-margin-ms", type=float, default=5.0)
+    mar.add_argument("--max-sensitivity-peak", type=float, default=None)
+    mar.add_argument("--robust", action="store_true",
+                     help="also check sprung mass -30 %% .. +30 %% and the Figure 8 speeds")
+    mar.set_defaults(func=_cmd_margins)
+
+    tun = sub.add_parser("tune", help="H2 state feedback by LMI (cvxpy), inverse LQR weights, "
+                                      "Pareto front")
+    tun.add_argument("--road", default="iso-c", help="ISO 8608 class (iso-a ... iso-h)")
+    tun.add_argument("--speed", type=float, default=10.0, help="vehicle speed [m/s]")
+    tun.add_argument("--vehicle", default=None, help="parameter TOML")
+    tun.add_argument("--max-deflection-rms", type=float, default=None,
+                     help="[m]; default 110 mm / 3")
+    tun.add_argument("--max-tire-load-rms", type=float, default=None,
+                     help="[N]; default static wheel load / 3")
+    tun.add_argument("--max-force-rms", type=float, default=None, help="[N]; default 86 kN / 3")
+    tun.add_argument("--pareto", type=int, default=0,
+                     help="number of points of the comfort / grip front to write")
+    tun.add_argument("--out", default="results/tuning", help="folder for pareto.csv/png")
+    tun.set_defaults(func=_cmd_tune)
 
     rep = sub.add_parser("reproduce", help="run the paper's study and write results/")
     rep.add_argument("--out", default="results", help="output folder")

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 __all__ = [
+    "plot_pareto",
     "plot_time_series",
     "plot_road",
     "plot_metric_bars",
@@ -255,3 +256,50 @@ def plot_force_velocity_envelope(env: Mapping[str, Any], fig: Any = None) -> Any
     ax.legend(loc="lower left", fontsize="small")
     ax.set_title("steady-state force-velocity envelope")
     return fig
+
+
+def plot_pareto(
+    front: Any,
+    ax: Any = None,
+    markers: Mapping[str, tuple[float, float]] | None = None,
+) -> Any:
+    """Scatter RMS body acceleration vs RMS dynamic tire load, coloured by deflection.
+
+    Parameters
+    ----------
+    front : ParetoFront
+    ax : matplotlib Axes, optional
+        Drawn into; a new figure is made if omitted. ``plt.show()`` is never called.
+    markers : mapping, optional
+        ``{label: (rms_body_accel, rms_tire_load)}`` extra designs to mark
+        (passive, LQR, ...).
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4.5))
+    ok = front.feasible
+    sc = ax.scatter(
+        front.rms_body_accel[ok],
+        front.rms_dynamic_tire_load[ok] * 1e-3,
+        c=front.rms_suspension_deflection[ok] * 1e3,
+        cmap="viridis",
+        s=22,
+    )
+    for d in np.unique(front.deflection_bounds[ok]):
+        sel = ok & (front.deflection_bounds == d)
+        order = np.argsort(front.rms_body_accel[sel])
+        ax.plot(front.rms_body_accel[sel][order], front.rms_dynamic_tire_load[sel][order] * 1e-3,
+                color="0.6", linewidth=0.8, zorder=0)
+    ax.figure.colorbar(sc, ax=ax, label="RMS suspension deflection (mm)")
+    for label, (acc, load) in (markers or {}).items():
+        ax.plot([acc], [load * 1e-3], marker="*", markersize=11, linestyle="none", label=label)
+    if markers:
+        ax.legend()
+    ax.set_xlabel("RMS body acceleration (m/s$^2$)")
+    ax.set_ylabel("RMS dynamic tire load (kN)")
+    ax.set_title("H2 Pareto front")
+    ax.grid(True, alpha=0.3)
+    return ax

@@ -104,3 +104,47 @@ def test_console_entry_point_no_traceback():
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.count("\n") == 1
+
+
+ACTIVE_JSON_KEYS = JSON_KEYS | {"max_actuator_force", "min_actuator_force",
+                                "actuator_saturation_fraction"}
+
+
+@pytest.mark.parametrize("controller", ["lqr", "fpl"])
+def test_simulate_active_json_reports_the_cylinder_force(capsys, controller):
+    code, out, _ = run(capsys, "simulate", "--controller", controller, "--road", "bump",
+                       "--duration", "2", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert ACTIVE_JSON_KEYS <= set(data)
+    # Total cylinder force (static share m_s g = 54.7 kN included) inside A1 p_s, -A2 p_s.
+    assert 5580 * 9.80665 < data["max_actuator_force"] <= 5.67e-3 * 2.5e7
+    assert -1.26e-3 * 2.5e7 <= data["min_actuator_force"] < 5580 * 9.80665
+    assert 0.0 <= data["actuator_saturation_fraction"] <= 1.0
+
+
+def test_margins_exit_0_when_met_and_1_naming_the_violated_margin(capsys):
+    code, out, _ = run(capsys, "margins", "--controller", "lqr", "--min-gain-margin-db", "6",
+                       "--min-phase-margin-deg", "45", "--min-delay-margin-ms", "5")
+    assert code == 0, out
+    assert "phase margin" in out and "all margins meet" in out
+    code, out, _ = run(capsys, "margins", "--controller", "lqr", "--min-delay-margin-ms", "500")
+    assert code == 1
+    assert "FAILED" in out and "delay margin" in out and "500 ms" in out
+    code, _, err = run(capsys, "margins", "--controller", "passive")
+    assert code == 2 and "active controller" in err
+
+
+def test_tune_writes_a_front_that_respects_its_bounds(capsys, tmp_path):
+    import csv
+
+    code, out, _ = run(capsys, "tune", "--pareto", "6", "--out", str(tmp_path),
+                       "--max-deflection-rms", "0.004")
+    assert code == 0, out
+    rows = list(csv.DictReader(open(tmp_path / "pareto.csv")))
+    assert len(rows) == 6
+    assert (tmp_path / "pareto.png").stat().st_size > 10_000
+    defl_key = next(k for k in rows[0] if k.startswith("rms_suspension_deflection"))
+    for row in rows:
+        if row[defl_key] not in ("", "nan"):
+            assert float(row[defl_key]) <= 0.004 * (1 + 1e-4)

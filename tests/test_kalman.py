@@ -11,7 +11,7 @@ import scipy.integrate
 import scipy.linalg
 import scipy.signal
 
-from suspension_ocp.exceptions import SynthesisError
+from suspension_ocp.exceptions import RoadError, SynthesisError
 from suspension_ocp.models.linear import LinearSystem
 from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.synthesis.kalman import (
@@ -172,7 +172,7 @@ def test_road_intensity_conventions():
     # One-sided PSD of dz_r: (2 pi n0)^2 G_q(n0) v; two-sided W is half.
     assert one == pytest.approx((2 * math.pi * N0) ** 2 * G_C * 10.0, rel=1e-14)
     assert road_velocity_intensity("c", 10.0) == pytest.approx(0.5 * one, rel=1e-14)
-    with pytest.raises(SynthesisError, match="class must be one of A, B"):
+    with pytest.raises(RoadError, match="ISO 8608 class A, B"):
         road_velocity_intensity("Z", 10.0)
     with pytest.raises(SynthesisError, match="speed"):
         road_velocity_intensity(G_C, 0.0)

@@ -79,7 +79,7 @@ def test_road_psd_is_the_iso8608_velocity_psd():
     for k, c in enumerate("ABCDEFGH"):
         assert tuning.road_velocity_psd(c.lower(), 1.0) == pytest.approx(
             (2 * math.pi * 0.1) ** 2 * 16e-6 * 4**k, rel=1e-12)
-    with pytest.raises(SuspensionOCPError, match="roughness"):
+    with pytest.raises(SuspensionOCPError, match="ISO 8608 class"):
         tuning.road_velocity_psd("Z", SPEED)
     with pytest.raises(SuspensionOCPError, match="speed"):
         tuning.road_velocity_psd("C", -1.0)
@@ -265,7 +265,9 @@ def test_plot_pareto_draws_the_feasible_points(sys):
     front = tuning.pareto_front(sys, roughness="C", speed=SPEED,
                                 tire_load_bounds=[4.3e3, 4.6e3, 1e3], max_deflection_rms=5e-3,
                                 progress=False)
-    ax = tuning.plot_pareto(front, markers={"passive": (4.66, 27.2e3)})
+    from suspension_ocp.plotting import plot_pareto
+
+    ax = plot_pareto(front, markers={"passive": (4.66, 27.2e3)})
     pts = ax.collections[0].get_offsets()
     ok = front.feasible
     assert len(pts) == ok.sum() == 2

@@ -35,9 +35,8 @@ with ``e = r - z_s`` positive gains are stabilising.
 
 from __future__ import annotations
 
-import math
-
 import dataclasses
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar

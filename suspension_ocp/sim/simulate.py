@@ -268,7 +268,7 @@ def simulate(
         travel_limit=vehicle.travel_limit,
         static_wheel_load=vehicle.static_wheel_load,
         actuator_force=partial.actuator_force(),
-        saturated=sat,
+        saturated=np.zeros(time.size) if sat is None else sat,  # no flag: never saturates
     )
     metadata = {
         "package": "suspension_ocp",

@@ -32,9 +32,9 @@ from scipy.signal import cont2discrete
 
 from ..exceptions import SynthesisError
 from ..models.linear import LinearSystem, _plain, _strip_unit
+from ..road import road_roughness
 
 __all__ = [
-    "ISO8608_CLASSES",
     "PAPER_SENSORS",
     "DEFAULT_SENSOR_NOISE",
     "KalmanResult",
@@ -45,8 +45,6 @@ __all__ = [
     "van_loan",
 ]
 
-ISO8608_CLASSES = {c: 16e-6 * 4.0**k for k, c in enumerate("ABCDEFGH")}
-"""Geometric-mean roughness ``G_q(n0)`` (m^3) of ISO 8608 classes A..H at n0 = 0.1 1/m."""
 
 PAPER_SENSORS = (
     "suspension_deflection",
@@ -219,13 +217,7 @@ def road_velocity_intensity(
         ``W`` (m^2/s^2 per Hz, two-sided) or the one-sided PSD.
     """
     if isinstance(roughness, str):
-        key = roughness.strip().upper()
-        if key not in ISO8608_CLASSES:
-            raise SynthesisError(
-                f"roughness class must be one of {', '.join(ISO8608_CLASSES)}; "
-                f"got {roughness!r}"
-            )
-        g = ISO8608_CLASSES[key]
+        g = road_roughness(roughness)
     else:
         g = _positive("roughness G_q(n0) (m^3)", roughness)
     v = _positive("speed (m/s)", speed)

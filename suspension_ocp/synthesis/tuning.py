@@ -69,21 +69,20 @@ import scipy.linalg as sla
 from ..exceptions import InfeasibleDesignError, SuspensionOCPError, SynthesisError
 from ..models.linear import LinearSystem
 from ..params import VehicleParams
+from ..road import road_roughness
+from .kalman import road_velocity_intensity
 
 __all__ = [
     "QUANTITIES",
     "QUANTITY_UNITS",
     "PAPER_LQR_OUTPUTS",
-    "ISO8608_CLASSES",
     "DEFAULT_FORCE_AUTHORITY",
-    "road_velocity_psd",
     "paper_rms_bounds",
     "closed_loop_rms",
     "H2Design",
     "h2_state_feedback",
     "ParetoFront",
     "pareto_front",
-    "plot_pareto",
     "InverseLQRResult",
     "inverse_lqr",
     "NSGA2Result",
@@ -119,11 +118,7 @@ PAPER_LQR_OUTPUTS = (
 )
 """Outputs weighted by q1..q4 in the paper's LQR cost (30)-(31), output (4)."""
 
-ISO8608_CLASSES = {c: 16e-6 * 4.0**k for k, c in enumerate("ABCDEFGH")}
-"""Geometric-mean ``G_q(n0)`` (m^3) of the ISO 8608 classes A..H: 16e-6 * 4^k."""
 
-ISO8608_N0 = 0.1
-"""Reference spatial frequency n0 of ISO 8608 (1/m)."""
 
 DEFAULT_FORCE_AUTHORITY = 86.0e3
 """Incremental force authority of the paper's actuator about the static load (N).
@@ -143,37 +138,18 @@ _SDP_EPS = 1e-7  # strictness margin of the LMIs, in scaled (order-one) units
 
 
 def road_velocity_psd(roughness: str | float, speed: float) -> float:
-    """One-sided PSD ``S0`` of the road velocity ``dz_r`` (m^2/s^2 per Hz).
+    """One-sided PSD ``S0 = (2 pi n0)^2 G_q(n0) v`` of the road velocity (m^2/s^2 per Hz).
 
-    ``S0 = (2 pi n0)^2 G_q(n0) v`` (paper (8)-(9), ISO 8608, waviness 2); see the
-    module docstring for the derivation and the white-noise convention.
-
-    Parameters
-    ----------
-    roughness : str or float
-        ISO 8608 class ``"A"`` .. ``"H"`` (geometric mean ``G_q(n0)``), or
-        ``G_q(n0)`` itself in m^3 (class C: 256e-6).
-    speed : float
-        Vehicle speed v (m/s), > 0.
-
-    Returns
-    -------
-    float
-        ``S0``; the white-noise intensity (two-sided) is ``S0 / 2``.
+    :func:`~suspension_ocp.synthesis.kalman.road_velocity_intensity` with
+    ``one_sided=True``; the white-noise intensity (two-sided) is ``S0 / 2``.
     """
-    return (2.0 * math.pi * ISO8608_N0) ** 2 * _roughness(roughness) * _positive(
-        "speed", speed, "m/s"
-    )
+    return road_velocity_intensity(roughness, speed, one_sided=True)
 
 
 def _roughness(roughness: str | float) -> float:
+    """G_q(n0) (m^3) of an ISO 8608 class letter, or a value given in m^3."""
     if isinstance(roughness, str):
-        key = roughness.strip().upper()
-        if key not in ISO8608_CLASSES:
-            raise SuspensionOCPError(
-                f"roughness must be an ISO 8608 class A..H or G_q(n0) in m^3; got {roughness!r}"
-            )
-        return ISO8608_CLASSES[key]
+        return road_roughness(roughness)
     return _positive("roughness", roughness, "m^3 (G_q(n0))")
 
 
@@ -913,55 +889,6 @@ def _tire_load_range(
     hi = _rms_from(ch, _covariance(sys.A - sys.B @ K, ch.noise), K)["dynamic_tire_load"]
     lo *= 1.0 + 1e-3  # just inside the feasible side of the minimum
     return lo, max(hi, lo * 1.01)
-
-
-def plot_pareto(
-    front: ParetoFront,
-    ax: Any = None,
-    markers: Mapping[str, tuple[float, float]] | None = None,
-) -> Any:
-    """Scatter RMS body acceleration vs RMS dynamic tire load, coloured by deflection.
-
-    Parameters
-    ----------
-    front : ParetoFront
-    ax : matplotlib Axes, optional
-        Drawn into; a new figure is made if omitted. ``plt.show()`` is never called.
-    markers : mapping, optional
-        ``{label: (rms_body_accel, rms_tire_load)}`` extra designs to mark
-        (passive, LQR, ...).
-
-    Returns
-    -------
-    matplotlib Axes
-    """
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6, 4.5))
-    ok = front.feasible
-    sc = ax.scatter(
-        front.rms_body_accel[ok],
-        front.rms_dynamic_tire_load[ok] * 1e-3,
-        c=front.rms_suspension_deflection[ok] * 1e3,
-        cmap="viridis",
-        s=22,
-    )
-    for d in np.unique(front.deflection_bounds[ok]):
-        sel = ok & (front.deflection_bounds == d)
-        order = np.argsort(front.rms_body_accel[sel])
-        ax.plot(front.rms_body_accel[sel][order], front.rms_dynamic_tire_load[sel][order] * 1e-3,
-                color="0.6", linewidth=0.8, zorder=0)
-    ax.figure.colorbar(sc, ax=ax, label="RMS suspension deflection (mm)")
-    for label, (acc, load) in (markers or {}).items():
-        ax.plot([acc], [load * 1e-3], marker="*", markersize=11, linestyle="none", label=label)
-    if markers:
-        ax.legend()
-    ax.set_xlabel("RMS body acceleration (m/s$^2$)")
-    ax.set_ylabel("RMS dynamic tire load (kN)")
-    ax.set_title("H2 Pareto front")
-    ax.grid(True, alpha=0.3)
-    return ax
 
 
 # --------------------------------------------------------------------- LQR helpers
