@@ -34,6 +34,7 @@ METRIC_UNITS: dict[str, str] = {
     "max_actuator_force": "N",
     "min_actuator_force": "N",
     "actuator_saturation_fraction": "-",
+    "actuator_saturation_time": "s",
 }
 """Unit of every metric key, for tables and JSON consumers."""
 
@@ -67,6 +68,7 @@ def suspension_metrics(
     static_wheel_load: float,
     actuator_force: Any | None = None,
     saturated: Any | None = None,
+    dt: float | None = None,
 ) -> dict[str, float | bool]:
     """The paper's indicators and the limit checks, from uniformly sampled series.
 
@@ -86,6 +88,8 @@ def suspension_metrics(
         Total actuator force (N) for ``max/min_actuator_force``.
     saturated : array_like, optional
         0/1 flags of actuator saturation per sample.
+    dt : float, optional
+        Sample step (s); with ``saturated`` it gives ``actuator_saturation_time``.
 
     Returns
     -------
@@ -115,7 +119,10 @@ def suspension_metrics(
         out["max_actuator_force"] = float(np.max(f))
         out["min_actuator_force"] = float(np.min(f))
     if saturated is not None:
-        out["actuator_saturation_fraction"] = float(np.mean(_series("saturated", saturated) > 0.5))
+        flags = _series("saturated", saturated) > 0.5
+        out["actuator_saturation_fraction"] = float(np.mean(flags))
+        if dt is not None:
+            out["actuator_saturation_time"] = float(np.sum(flags) * dt)
     return out
 
 

@@ -155,3 +155,40 @@ def test_fpl_stationary_loop_keeps_deflection_below_passive(plant):
         assert fpl[k] < ps[k], k
     # 3 sigma of the force within the incremental authority (86 kN).
     assert 3 * fpl["actuator_force"] < 86e3
+
+
+def _textbook_lqg(sys, K, kf):
+    """LQG whose filter is fed its own command (not the measured force), as (A, B, C, D)."""
+    Ad, Bd, C, D, L = kf.Ad, kf.Bd, kf.C, kf.D, kf.L
+    eye = np.eye(Ad.shape[0])
+    u_z = -K @ np.hstack([eye - L @ C, -L @ D])
+    u_y = -K @ L
+    Ac = np.vstack([np.hstack([Ad @ (eye - L @ C), -Ad @ L @ D]) + Bd @ u_z, u_z])
+    Bc = np.vstack([Ad @ L + Bd @ u_y, u_y])
+    return Ac, Bc, u_z, u_y
+
+
+def test_lqg_margins_are_computed_and_depend_on_the_filter_input(plant, vehicle):
+    """With the measured actuator force as the filter's input (the plant input after the
+    loop break: the Doyle-Stein recovery condition) the LQG keeps the LQR's margins; the
+    textbook LQG, fed its own command, loses margin, more so with noisier sensors."""
+    from suspension_ocp.studies.designs import tuned_lqr
+    from suspension_ocp.synthesis.kalman import discrete_kalman, road_velocity_intensity
+    from suspension_ocp.synthesis.margins import loop_margins
+
+    sys = plant.linearize()
+    K = tuned_lqr(vehicle).K
+    lqr_m = loop_margins(sys, build_design("lqr", ideal_force=True).margin_controller)
+    ours = loop_margins(sys, build_design("lqg", ideal_force=True).margin_controller)
+    # Recovery: the same margins to 1 % (the filter only adds estimation error).
+    assert ours.gain_margin_upper_db == pytest.approx(lqr_m.gain_margin_upper_db, rel=0.01)
+    assert ours.delay_margin_s == pytest.approx(lqr_m.delay_margin_s, rel=0.01)
+    noise = {"suspension_deflection": 1e-2, "body_accel": 5.0, "body_velocity": 0.1,
+             "wheel_velocity": 0.1}  # 100x the default sensor noise
+    kf = discrete_kalman(sys, period=1e-3, process_noise=road_velocity_intensity("C", 10.0),
+                         sensor_noise=noise)
+    textbook = loop_margins(sys, _textbook_lqg(sys, K, kf), period=1e-3,
+                            measurements=list(kf.sensors))
+    assert textbook.closed_loop_stable
+    assert textbook.gain_margin_upper_db < lqr_m.gain_margin_upper_db - 6.0
+    assert textbook.disk_margin < lqr_m.disk_margin

@@ -40,3 +40,14 @@ def test_nan_and_mismatched_lengths_rejected():
     with pytest.raises(SimulationError, match="same length"):
         suspension_metrics(body_accel=[1, 2], suspension_deflection=[1], dynamic_tire_load=[1],
                            travel_limit=0.1, static_wheel_load=1.0)
+
+
+def test_saturation_fraction_and_time():
+    n = 1000
+    flags = np.zeros(n)
+    flags[100:350] = 1.0
+    m = suspension_metrics(body_accel=np.ones(n), suspension_deflection=np.zeros(n),
+                           dynamic_tire_load=np.zeros(n), travel_limit=0.11,
+                           static_wheel_load=6e4, saturated=flags, dt=1e-3)
+    assert m["actuator_saturation_fraction"] == pytest.approx(0.25)
+    assert m["actuator_saturation_time"] == pytest.approx(0.25)  # 250 samples of 1 ms

@@ -116,6 +116,7 @@ class SimulationResult:
             static_wheel_load=m["static_wheel_load_N"],
             actuator_force=self.actuator_force()[mask],
             saturated=None if sat is None else sat[mask],
+            dt=m["dt_s"],
         )
 
     def actuator_force(self) -> np.ndarray:

@@ -269,6 +269,7 @@ def simulate(
         static_wheel_load=vehicle.static_wheel_load,
         actuator_force=partial.actuator_force(),
         saturated=np.zeros(time.size) if sat is None else sat,  # no flag: never saturates
+        dt=dt,
     )
     metadata = {
         "package": "suspension_ocp",

@@ -166,7 +166,7 @@ def run_paper_study(
     _write_sweep(out, settings, sweep, names)
     _write_figures(out, settings, roads, runs, sweep, names)
     _write_metrics_json(out, settings, table, sweep, runs, fast)
-    _write_readme(out, settings, table, names, fast)
+    _write_readme(out, settings, table, sweep, names, fast)
     _say(progress, f"[study] done in {time.perf_counter() - started:.1f} s; wrote {out}/")
     return {"table5": table, "sweep": sweep}
 
@@ -296,7 +296,7 @@ def _write_metrics_json(out: Path, settings, table, sweep, runs, fast) -> None:
                                                  default=str), encoding="utf-8")
 
 
-def _write_readme(out: Path, settings, table, names, fast) -> None:
+def _write_readme(out: Path, settings, table, sweep, names, fast) -> None:
     c, b = table["iso-c"], table["bump"]
     lines = [
         "# Results: the paper's study reproduced with suspension_ocp",
@@ -315,7 +315,14 @@ def _write_readme(out: Path, settings, table, names, fast) -> None:
         "",
     ]
     lines += _findings(c, b, names)
-    lines += ["", "## Files", "",
+    lines += _sweep_findings(settings, sweep, names)
+    lines += ["", "## How the designs were made", "",
+              "See `../docs/architecture.md`: LQR weights from a grid search with a margin "
+              "floor (the paper's NSGA-II stand-in), LQG with the measured actuator force as "
+              "the filter input, FPL = LQG + fuzzy PID on the washout-filtered body "
+              "displacement tracking the impedance correction, all driving the "
+              "valve-controlled cylinder through the inner force loop (k_p = 300 1/s, "
+              "0.2 ms).", "", "## Files", "",
               "- `table5.csv`, `table5.md`: Table 5 (model and paper side by side).",
               "- `speed_sweep.csv`, `fig8_speed_sweep.png`: Figure 8.",
               "- `fig2_road_c.png`, `fig3_bump.png`: Figures 2 and 3.",
@@ -355,8 +362,41 @@ def _findings(c: dict, b: dict, names: list[str]) -> list[str]:
                          f"({'within' if by[name]['travel_ok'] else 'OUTSIDE'} +/-110 mm).")
     if "fpl" in names and "lqr" in names:
         for road_name, by in (("class C road", c), ("bump", b)):
-            wins = [short for k, short in zip(INDICATORS, ("accel", "deflection", "tire load"))
-                    if by["fpl"][k] < by["lqr"][k]]
+            shorts = ("accel", "deflection", "tire load")
+            lower = [s for k, s in zip(INDICATORS, shorts) if by["fpl"][k] < by["lqr"][k]]
+            higher = [s for k, s in zip(INDICATORS, shorts) if by["fpl"][k] >= by["lqr"][k]]
             lines.append(f"- FPL vs LQR on the {road_name}: FPL is lower in "
-                         f"{', '.join(wins) if wins else 'none'} of the three indicators.")
+                         f"{', '.join(lower) or 'none'}; not lower in {', '.join(higher) or 'none'}"
+                         " (the paper has FPL lower in all three).")
+    for name in names:
+        if name == "passive":
+            continue
+        sat = [by[name].get("actuator_saturation_fraction", 0.0) for by in (c, b)]
+        lines.append(f"- {LABELS.get(name, name)}: total cylinder force between "
+                     f"{min(by[name]['min_actuator_force'] for by in (c, b)) / 1e3:.1f} and "
+                     f"{max(by[name]['max_actuator_force'] for by in (c, b)) / 1e3:.1f} kN "
+                     "(envelope -31.5 .. +141.75 kN); demand saturated "
+                     f"{100 * sat[0]:.2f} % (class C) and {100 * sat[1]:.2f} % (bump) of the time.")
+    return lines
+
+
+def _sweep_findings(settings: StudySettings, sweep: dict, names: list[str]) -> list[str]:
+    lines = []
+    for name in names:
+        if name == "passive":
+            continue
+        parts = []
+        for i, kmh in enumerate(settings.sweep_speeds_kmh):
+            red = [decline_ratio(sweep[name][k][i], sweep["passive"][k][i]) for k in INDICATORS]
+            parts.append(f"{kmh:g} km/h: " + "/".join(f"{r:.1f}" for r in red))
+        lines.append(f"- {LABELS.get(name, name)} reductions (accel/deflection/tire load, %) "
+                     f"over speed: {'; '.join(parts)}.")
+    lines.append(
+        "- The paper reports reductions that grow with speed. Here they are nearly constant, "
+        "and must be: in (9) with f0 fixed in hertz the speed only scales the noise, so for "
+        "one seed the road at speed v is the 10 m/s road times sqrt(v / 10), and a linear "
+        "closed loop gives the same ratios to PS at every speed. Only the nonlinear parts "
+        "(fuzzy gain scheduling, saturation, the orifice flows) move them, by under a "
+        "percentage point here."
+    )
     return lines
