@@ -19,3 +19,19 @@ def vehicle() -> VehicleParams:
 @pytest.fixture(scope="session")
 def plant(vehicle):
     return quarter_car(vehicle)
+
+
+@pytest.fixture(scope="session")
+def hplant():
+    """The paper's vehicle with the valve-controlled cylinder (default actuator)."""
+    from suspension_ocp.models.coupled import hydraulic_quarter_car
+
+    return hydraulic_quarter_car()
+
+
+@pytest.fixture(scope="session")
+def step(hplant):
+    """(dt, period) recommended for the hydraulic plant."""
+    from suspension_ocp.models.coupled import recommended_step
+
+    return recommended_step(hplant)

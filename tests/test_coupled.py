@@ -32,16 +32,6 @@ from suspension_ocp.sim.simulate import simulate
 G = 9.80665
 
 
-@pytest.fixture(scope="module")
-def hplant():
-    return hydraulic_quarter_car()
-
-
-@pytest.fixture(scope="module")
-def step(hplant):
-    return recommended_step(hplant)
-
-
 def test_labels(hplant):
     assert hplant.state_names == QUARTER_CAR_STATES + (
         "spool_position [m]", "chamber_pressure_1 [Pa]", "chamber_pressure_2 [Pa]")

@@ -15,7 +15,6 @@ from suspension_ocp.control.base import cascade, make_controller
 from suspension_ocp.control.force_loop import FORCE_LOOP_AUX, force_loop
 from suspension_ocp.control.passive import passive
 from suspension_ocp.exceptions import ControllerError
-from suspension_ocp.models.coupled import hydraulic_quarter_car, recommended_step
 from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.road import RoadProfile, iso8608_road
 from suspension_ocp.sim.simulate import simulate
@@ -23,16 +22,6 @@ from suspension_ocp.sim.simulate import simulate
 G = 9.80665
 PUSH = 5.67e-3 * 2.5e7 - 5580 * G  # incremental push authority (N), Table 4
 PULL = 1.26e-3 * 2.5e7 + 5580 * G  # incremental pull authority (N)
-
-
-@pytest.fixture(scope="module")
-def hplant():
-    return hydraulic_quarter_car()
-
-
-@pytest.fixture(scope="module")
-def step(hplant):
-    return recommended_step(hplant)
 
 
 def _flat(duration: float) -> RoadProfile:

@@ -384,6 +384,24 @@ def _scale(sys: LinearSystem, ch: _Channels) -> _Scaled:
 # ---------------------------------------------------------------------------- LMI
 
 
+def _setup(sys, roughness, speed, vehicle, force_authority, n_sigma, *, max_deflection_rms,
+           max_tire_load_rms, max_force_rms):
+    """Road PSD, output channels, resolved RMS bounds and the scaled plant of a design."""
+    s0 = road_velocity_psd(roughness, speed)
+    ch = _channels(sys, s0)
+    bounds = _resolve_bounds(
+        {
+            "suspension_deflection": max_deflection_rms,
+            "dynamic_tire_load": max_tire_load_rms,
+            "actuator_force": max_force_rms,
+        },
+        vehicle,
+        force_authority,
+        n_sigma,
+    )
+    return s0, ch, bounds, _scale(sys, ch)
+
+
 @dataclasses.dataclass
 class _H2Problem:
     """The state-feedback H2 LMI, built once, with bounds as cvxpy Parameters.
@@ -583,19 +601,11 @@ def h2_state_feedback(
         values are also in the error's ``smallest_achievable`` dict keyed by
         the argument name.
     """
-    s0 = road_velocity_psd(roughness, speed)
-    ch = _channels(sys, s0)
-    bounds = _resolve_bounds(
-        {
-            "suspension_deflection": max_deflection_rms,
-            "dynamic_tire_load": max_tire_load_rms,
-            "actuator_force": max_force_rms,
-        },
-        vehicle,
-        force_authority,
-        n_sigma,
+    s0, ch, bounds, scaled = _setup(
+        sys, roughness, speed, vehicle, force_authority, n_sigma,
+        max_deflection_rms=max_deflection_rms, max_tire_load_rms=max_tire_load_rms,
+        max_force_rms=max_force_rms,
     )
-    scaled = _scale(sys, ch)
     finite = tuple(n for n in _BOUNDED if math.isfinite(bounds[n]))
     t0 = time.perf_counter()
     prob = _H2Problem.build(scaled, "body_accel", finite)
@@ -1337,19 +1347,11 @@ def nsga2_lqr_tuning(
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise SuspensionOCPError(f"{name} must be an integer >= 1; got {v!r}")
     span = _positive("log10_span", log10_span, "(decades)")
-    s0 = road_velocity_psd(roughness, speed)
-    ch = _channels(sys, s0)
-    bounds = _resolve_bounds(
-        {
-            "suspension_deflection": max_deflection_rms,
-            "dynamic_tire_load": max_tire_load_rms,
-            "actuator_force": max_force_rms,
-        },
-        vehicle,
-        force_authority,
-        n_sigma,
+    s0, ch, bounds, scaled = _setup(
+        sys, roughness, speed, vehicle, force_authority, n_sigma,
+        max_deflection_rms=max_deflection_rms, max_tire_load_rms=max_tire_load_rms,
+        max_force_rms=max_force_rms,
     )
-    scaled = _scale(sys, ch)
     P0 = _covariance(sys.A, ch.noise)
     idx = [sys.output_index(o) for o in PAPER_LQR_OUTPUTS]
     s_out = np.sqrt(np.einsum("ij,jk,ik->i", sys.C[idx], P0, sys.C[idx]))
