@@ -5,6 +5,10 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 PYTEST_WORKERS ?= 2
+# The problems here are small and dense: multithreaded BLAS only adds overhead
+# (the LQR weight search ran 6x slower with it on two cores). Override to change.
+export OMP_NUM_THREADS ?= 1
+export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: reproduce test test-slow test-notebooks bench lint clean
 

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-import matplotlib
+import os
+
+# Small dense problems: multithreaded BLAS only adds overhead (6x on two cores).
+# Must be set before numpy loads its BLAS; `make test` sets it too.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import matplotlib  # noqa: E402
 import pytest
 
 matplotlib.use("Agg")
