@@ -1,0 +1,219 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 2. Controllers and the paper's study
+#
+# Notebook 1 built the quarter car, the roads and the hydraulic actuator. This
+# one puts controllers on them, using only `suspension_ocp`:
+#
+# 1. the LQR baseline: the paper tuned its weights with NSGA-II; the project's
+#    stand-in is a deterministic grid search, `search_lqr_weights`;
+# 2. its stability margins at the actuator input;
+# 3. the three active designs, LQR, LQG and FPL (the paper's position-force
+#    loop), each driving the cylinder through the inner force loop (27);
+# 4. the comfort / grip trade-off as an H2 Pareto front;
+# 5. a short version of the paper's study, Table 5 and Figures 8-11.
+#
+# Set `SUSPENSION_OCP_FAST=1` to shorten every step (the CI does).
+
+# %%
+import os
+import tempfile
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from IPython.display import Image, Markdown, display
+
+from suspension_ocp.models.quarter_car import quarter_car
+from suspension_ocp.params import VehicleParams
+from suspension_ocp.plotting import plot_pareto
+from suspension_ocp.studies.designs import build_design
+from suspension_ocp.studies.paper import StudySettings, run_paper_study
+from suspension_ocp.synthesis.margins import loop_margins, loop_transfer
+from suspension_ocp.synthesis.tuning import pareto_front, search_lqr_weights
+
+FAST = os.environ.get("SUSPENSION_OCP_FAST", "0") == "1"
+SPEED = 10.0  # m/s: the paper's 36 km/h
+pd.set_option("display.float_format", "{:.5g}".format)
+print(f"fast mode: {FAST}")
+
+# %% [markdown]
+# ## 2.1 The LQR baseline
+#
+# The cost (30)-(31) weighs suspension deflection ($q_1$), tire deflection
+# ($q_2$), body acceleration ($q_3 = 1$, the scale) and wheel velocity ($q_4$),
+# and the force with $r$. `search_lqr_weights` scores each candidate by the stationary
+# RMS values on the class C road at 10 m/s (a Lyapunov equation, no
+# simulation): the mean of the three RMS ratios to the passive suspension,
+# subject to the paper's 3-sigma bounds (travel, tire grip, force) and to
+# stability margins at the actuator input (6 dB gain, 45 deg phase, 5 ms delay).
+# The grid (1584 candidates by default) is the one the designs of 2.3 use,
+# so the gain found here is theirs.
+
+# %%
+vehicle = VehicleParams.paper()
+linear = quarter_car(vehicle).linearize()
+search = search_lqr_weights(linear, roughness="C", speed=SPEED, vehicle=vehicle)
+K_lqr = search.K
+print(search.summary())
+print("K =", np.array2string(K_lqr.ravel(), precision=4), "(u = -K x, N per state unit)")
+
+# %%
+rms_keys = ["body_accel", "suspension_deflection", "dynamic_tire_load", "actuator_force"]
+pd.DataFrame(
+    {"passive": [search.passive_rms[k] for k in rms_keys],
+     "LQR": [search.rms[k] for k in rms_keys]},
+    index=[f"RMS {k}" for k in rms_keys],
+).assign(**{"LQR / passive": lambda d: d["LQR"] / d["passive"]})
+
+# %% [markdown]
+# ## 2.2 Stability margins
+#
+# The loop is broken at the force command: $L(s) = K (sI - A)^{-1} B$. The
+# lower gain margin is $-\infty$ dB because the passive plant is stable (the
+# loop may be opened completely); the phase margin sits at the body-mode
+# crossover near 18 rad/s.
+
+# %%
+lqr_margins = loop_margins(linear, K_lqr)
+print(lqr_margins.summary())
+
+# %%
+A_l, B_l, C_l, D_l, _ = loop_transfer(linear, K_lqr)
+w = np.logspace(0, 4, 800)
+L = np.array([(C_l @ np.linalg.solve(1j * wk * np.eye(A_l.shape[0]) - A_l, B_l) + D_l)[0, 0]
+              for wk in w])
+fig, (ax_m, ax_p) = plt.subplots(2, 1, sharex=True, figsize=(7, 5), layout="constrained")
+ax_m.semilogx(w, 20 * np.log10(np.abs(L)), label="|L|")
+ax_m.semilogx(w, 20 * np.log10(np.abs(1 / (1 + L))), label="|S| = |1 / (1 + L)|")
+ax_m.axhline(0.0, color="0.4", lw=0.8)
+ax_m.set_ylabel("magnitude [dB]")
+ax_m.legend(fontsize="small")
+ax_p.semilogx(w, np.degrees(np.angle(L)))
+ax_p.axhline(-180.0, color="0.4", lw=0.8)
+for ax in (ax_m, ax_p):
+    ax.axvline(lqr_margins.phase_crossover_frequency, color="C3", lw=0.8, ls=":")
+    ax.grid(True, which="both", alpha=0.3)
+ax_p.set_ylabel("phase of L [deg]")
+ax_p.set_xlabel("frequency [rad/s]")
+title = ax_m.set_title(f"LQR loop at the actuator input: PM {lqr_margins.phase_margin_deg:.1f}"
+                       f" deg, GM +{lqr_margins.gain_margin_upper_db:.1f} dB")
+
+# %% [markdown]
+# ## 2.3 The three active designs
+#
+# `build_design` puts a plant and a controller together. Every active design
+# commands the force increment about the static load, clipped at the
+# cylinder's authority, and an inner force loop (27) with $k_p = 300$ 1/s
+# makes the valve-controlled cylinder follow it:
+#
+# * **LQR**: full-state feedback with the tuned weights;
+# * **LQG**: the same gain on a discrete Kalman filter's estimate from the
+#   sensors of the paper's 3.1(2): suspension deflection, body acceleration,
+#   body and wheel velocity;
+# * **FPL**: the paper's scheme, impedance model (35) and fuzzy PID position
+#   loop (39)-(43) around the LQG.
+#
+# Each design also carries the ideal-force quarter car and its outer controller,
+# where the margins are evaluated (discrete, at the controller's 1 ms period).
+
+# %%
+designs = {name: build_design(name, vehicle=vehicle, speed=SPEED, road_class="C")
+           for name in ("lqr", "lqg", "fpl")}
+for name, design in designs.items():
+    print(f"{name.upper()}: {len(design.controller.state_names)} controller states, "
+          f"plant step {design.dt * 1e3:g} ms, period {design.controller.period * 1e3:g} ms")
+    for note in design.notes:
+        print(f"    {note}")
+
+# %%
+design_margins = {name: loop_margins(d.margin_plant, d.margin_controller)
+                  for name, d in designs.items()}
+pd.DataFrame(
+    {name.upper(): {
+        "closed loop stable": m.closed_loop_stable,
+        "gain margin up [dB]": m.gain_margin_upper_db,
+        "phase margin [deg]": m.phase_margin_deg,
+        "delay margin [ms]": m.delay_margin_s * 1e3,
+        "sensitivity peak Ms": m.sensitivity_peak,
+        "disk margin alpha": m.disk_margin,
+    } for name, m in design_margins.items()}
+)
+
+# %% [markdown]
+# The LQG keeps the LQR's margins at the actuator input: its Kalman filter
+# takes the *measured* actuator force (a plant output) as its known input, not
+# its own command, so a gain or phase error at the actuator reaches the
+# estimate too and the loop seen from there is $K (sI - A)^{-1} B$ again. (The
+# classical loss of LQG margins appears when the filter is fed the command.)
+# The FPL's extra loops barely move the margins.
+
+# %% [markdown]
+# ## 2.4 The comfort / grip trade-off
+#
+# `pareto_front` solves the H2 state-feedback LMI for the smallest RMS body
+# acceleration under a sweep of RMS tire-load bounds (with the paper's travel
+# and force bounds). Each point is an optimal full-state design; the passive
+# suspension and the LQR baseline sit above the front. The front's gains are
+# free (any full-state gain meeting the RMS bounds, no margin floor), while the
+# LQR is held to the paper's weight structure and to the margins of 2.1.
+
+# %%
+front = pareto_front(linear, roughness="C", speed=SPEED, tire_load_bounds=10, vehicle=vehicle,
+                     progress=False)
+ax = plot_pareto(front, markers={
+    "passive": (search.passive_rms["body_accel"], search.passive_rms["dynamic_tire_load"]),
+    "LQR": (search.rms["body_accel"], search.rms["dynamic_tire_load"]),
+})
+print(f"{int(front.feasible.sum())} of {len(front)} points feasible, "
+      f"solved in {front.solve_time:.2f} s")
+
+# %% [markdown]
+# ## 2.5 The paper's study, short
+#
+# `run_paper_study` simulates PS, LQR and FPL on the class C road and on the
+# bump at 36 km/h, sweeps the speed for Figure 8, and writes CSV, Markdown and
+# PNG files. `fast=True` shortens every record to 2 s (the paper's is 10 s),
+# so the numbers here are indicative; `suspension-ocp reproduce` writes the
+# full results.
+
+# %%
+study_dir = tempfile.TemporaryDirectory(prefix="suspension_ocp_study_")  # removed at exit
+out_dir = Path(study_dir.name)
+settings = StudySettings(sweep_speeds_kmh=(5.0, 35.0)) if FAST else StudySettings()
+study = run_paper_study(out_dir=out_dir, settings=settings, fast=True, progress=False)
+table5_md = (out_dir / "table5.md").read_text(encoding="utf-8")
+display(Markdown(table5_md))
+
+# %% [markdown]
+# As the project's notes say, the absolute RMS values of Table 5 cannot come
+# out of Table 4's parameters (the passive ratio of acceleration to deflection
+# alone is off by a factor of about 20), so compare the orderings and the
+# decline ratios against PS.
+
+# %%
+decline = pd.DataFrame({
+    (road, name.upper()): {
+        k: 100.0 * (1.0 - by_ctrl[name][k] / by_ctrl["passive"][k])
+        for k in ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
+    }
+    for road, by_ctrl in study["table5"].items() for name in by_ctrl if name != "passive"
+})
+decline.rename_axis("decline vs PS [%]")
+
+# %%
+display(Image(filename=str(out_dir / "fig9b_bump.png")))
+display(Image(filename=str(out_dir / "fig8_speed_sweep.png")))

@@ -1,0 +1,288 @@
+"""The notebooks: paired sources, committed without outputs, executed in fast mode.
+
+Each notebook runs with ``nbclient`` on the ``python3`` kernel (which resolves
+to the interpreter running pytest) in a temporary working directory with
+``SUSPENSION_OCP_FAST=1``. A probe cell appended to the notebook prints the
+values the checks need as JSON; the checks compare them with references from
+outside the package: the paper's Table 4 and section 2.3, the ISO 8608
+formula, numpy eigenvalues and python-control margins.
+
+Run with ``pytest -m notebooks tests/test_notebooks.py`` (about 40 s).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+jupytext = pytest.importorskip("jupytext")
+pytest.importorskip("ipykernel")
+
+pytestmark = pytest.mark.notebooks
+
+NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
+NB1 = "01_plant_and_actuator"
+NB2 = "02_controllers_and_study"
+CELL_TIMEOUT_S = 300  # per cell; the whole of notebook 2 takes ~30 s on 2 cores
+
+# Table 4 of the paper, read in SI units (docs: the "kN/m" stiffnesses are N/m).
+M_S, M_U = 5580.0, 460.0  # kg
+K_S, K_T = 5.8e6, 1.96e6  # N/m
+C_S, C_T = 8.7e3, 7.0e3  # N s/m
+# Section 2.3: piston and annulus areas (m^2), supply pressure (Pa).
+A_1, A_2, P_S = 5.67e-3, 1.26e-3, 25e6
+# ISO 8608 class C: G_q(n0) = 256e-6 m^3 at n0 = 0.1 1/m, waviness 2.
+G_Q_N0, N0 = 256e-6, 0.1
+
+PROBES = {
+    NB1: """
+import json as _json, sys as _sys
+print(_json.dumps({
+    "executable": _sys.executable, "prefix": _sys.prefix, "fast": FAST,
+    "poles": [[p.real, p.imag] for p in poles],
+    "n_welch": n_welch.tolist(), "G_welch": G_welch.tolist(),
+    "rise_time_63": rise_time_63, "k_p": K_P,
+    "stall_push": stall_push, "stall_pull": stall_pull,
+}))
+""",
+    NB2: """
+import json as _json, sys as _sys
+print(_json.dumps({
+    "executable": _sys.executable, "prefix": _sys.prefix, "fast": FAST,
+    "K": K_lqr.ravel().tolist(),
+    "phase_margin_deg": lqr_margins.phase_margin_deg,
+    "gain_margin_upper_db": lqr_margins.gain_margin_upper_db,
+    "delay_margin_s": lqr_margins.delay_margin_s,
+    "front_tire_load_bounds": front.tire_load_bounds.tolist(),
+    "front_deflection_bounds": front.deflection_bounds.tolist(),
+    "front_accel": front.rms_body_accel.tolist(),
+    "front_tire_load": front.rms_dynamic_tire_load.tolist(),
+    "table5": {road: {name: {k: float(m[k]) for k in
+                             ("rms_body_accel", "rms_suspension_deflection",
+                              "rms_dynamic_tire_load")}
+                      for name, m in by_ctrl.items()}
+               for road, by_ctrl in study["table5"].items()},
+    "table5_md": table5_md,
+}))
+""",
+}
+
+
+def _sources() -> list[Path]:
+    return sorted(NOTEBOOK_DIR.glob("*.py"))
+
+
+def _quarter_car_matrices() -> tuple[np.ndarray, np.ndarray]:
+    """A and B of (1)-(2) with c_t, written from the equations of motion.
+
+    State [z_s - z_u, z_u - z_r, dz_s, dz_u]; +F_u on the body, -F_u on the wheel.
+    """
+    A = np.array([
+        [0.0, 0.0, 1.0, -1.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [-K_S / M_S, 0.0, -C_S / M_S, C_S / M_S],
+        [K_S / M_U, -K_T / M_U, C_S / M_U, -(C_S + C_T) / M_U],
+    ])
+    B = np.array([[0.0], [0.0], [1.0 / M_S], [-1.0 / M_U]])
+    return A, B
+
+
+def _execute(name: str, workdir: Path) -> tuple[object, dict]:
+    """Run the committed .ipynb plus its probe cell; return the notebook and the probe."""
+    nb = nbformat.read(NOTEBOOK_DIR / f"{name}.ipynb", as_version=4)
+    nb.cells.append(nbformat.v4.new_code_cell(PROBES[name]))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SUSPENSION_OCP_FAST", "1")
+        mp.setenv("TMPDIR", str(workdir))  # the study's temporary folder lands here too
+        mp.delenv("MPLBACKEND", raising=False)  # keep the kernel's inline backend
+        client = nbclient.NotebookClient(
+            nb, timeout=CELL_TIMEOUT_S, kernel_name="python3",
+            resources={"metadata": {"path": str(workdir)}},
+        )
+        client.execute()  # raises CellExecutionError on the first failing cell
+    stream = "".join(o.get("text", "") for o in nb.cells[-1].outputs
+                     if o.output_type == "stream" and o.name == "stdout")
+    return nb, json.loads(stream)
+
+
+def _outputs(nb) -> list:
+    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+
+
+def _figure_count(nb) -> int:
+    return sum(1 for o in _outputs(nb)
+               if o.output_type in ("display_data", "execute_result") and "image/png" in o.data)
+
+
+@pytest.fixture(scope="module")
+def executed(tmp_path_factory):
+    """Execute each notebook once for the module: {name: (notebook, probe)}."""
+    cache: dict[str, tuple[object, dict]] = {}
+
+    def run(name: str):
+        if name not in cache:
+            cache[name] = _execute(name, tmp_path_factory.mktemp(name))
+        return cache[name]
+
+    return run
+
+
+# ------------------------------------------------------------------ pairing
+
+
+def test_every_notebook_is_a_pair():
+    py = {p.stem for p in _sources()}
+    ipynb = {p.stem for p in NOTEBOOK_DIR.glob("*.ipynb")}
+    assert py == ipynb, f"unpaired notebooks: {sorted(py ^ ipynb)}"
+    assert {NB1, NB2} <= py
+
+
+@pytest.mark.parametrize("source", _sources(), ids=lambda p: p.stem)
+def test_pair_has_identical_cells(source):
+    py = jupytext.read(source)
+    ipynb = jupytext.read(source.with_suffix(".ipynb"))
+
+    def cells(nb, kind):
+        return [c.source for c in nb.cells if c.cell_type == kind]
+
+    assert cells(py, "code") == cells(ipynb, "code"), (
+        f"{source.name} and its .ipynb differ in code cells; regenerate with "
+        f"`jupytext --to ipynb {source.name}`"
+    )
+    assert cells(py, "markdown") == cells(ipynb, "markdown")
+
+
+@pytest.mark.parametrize("source", _sources(), ids=lambda p: p.stem)
+def test_ipynb_committed_without_outputs(source):
+    nb = nbformat.read(source.with_suffix(".ipynb"), as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert code
+    assert all(not c.outputs and c.execution_count is None for c in code)
+    assert nb.metadata["kernelspec"]["name"] == "python3"
+
+
+# ------------------------------------------------------------------ notebook 1
+
+
+def test_plant_notebook_runs_on_this_interpreter_in_fast_mode(executed):
+    nb, probe = executed(NB1)
+    assert not [o for o in _outputs(nb) if o.output_type == "error"]
+    # The "python3" kernel must be this venv's interpreter (jupyter_client swaps the
+    # spec's "python" for sys.executable), so it imports this checkout's package.
+    assert probe["executable"] == sys.executable
+    assert probe["prefix"] == sys.prefix
+    assert probe["fast"] is True
+    # road, road PSD, bump, passive on the C road, passive on the bump,
+    # force-velocity envelope, force step: 7 figures, each shown once.
+    assert _figure_count(nb) == 7
+
+
+def test_plant_notebook_poles_match_the_equations_of_motion(executed):
+    _, probe = executed(NB1)
+    A, _ = _quarter_car_matrices()
+    expected = np.sort_complex(np.linalg.eigvals(A))
+    got = np.sort_complex(np.array([complex(re, im) for re, im in probe["poles"]]))
+    # Same matrix entries up to rounding; the eigenvalues are well separated
+    # (|p| from 15 to 133 1/s), so 1e-9 relative is ample for double precision.
+    np.testing.assert_allclose(got, expected, rtol=1e-9)
+
+
+def test_plant_notebook_road_psd_follows_iso8608(executed):
+    _, probe = executed(NB1)
+    n = np.asarray(probe["n_welch"])
+    G = np.asarray(probe["G_welch"])
+    band = (n >= 0.05) & (n <= 2.83)
+    iso = G_Q_N0 * (n[band] / N0) ** -2.0
+    ratio = float(np.mean(G[band] / iso))
+    # A 60 s record in 2048-sample Welch segments: ~5 averages a bin (relative
+    # sd ~0.45 per bin), ~280 independent bins in the band -> sd of the mean
+    # ~0.03; 15 % is five standard deviations.
+    assert abs(ratio - 1.0) < 0.15, ratio
+
+
+def test_plant_notebook_force_loop_and_stall_forces(executed):
+    _, probe = executed(NB1)
+    # (27): e = e0 exp(-k_p t) reaches 63 % at 1/k_p. Allowed: 0.5 ms, 2.5 loop
+    # periods of 0.2 ms, for the sampling delay and the valve and oil lag.
+    assert abs(probe["rise_time_63"] - 1.0 / probe["k_p"]) < 0.5e-3
+    # Stall forces A1 p_s and A2 p_s (section 2.3); exact closed forms.
+    assert math.isclose(probe["stall_push"], A_1 * P_S, rel_tol=1e-12)
+    assert math.isclose(probe["stall_pull"], A_2 * P_S, rel_tol=1e-12)
+
+
+# ------------------------------------------------------------------ notebook 2
+
+
+def test_study_notebook_runs_on_this_interpreter_in_fast_mode(executed):
+    nb, probe = executed(NB2)
+    assert not [o for o in _outputs(nb) if o.output_type == "error"]
+    # The "python3" kernel must be this venv's interpreter (jupyter_client swaps the
+    # spec's "python" for sys.executable), so it imports this checkout's package.
+    assert probe["executable"] == sys.executable
+    assert probe["prefix"] == sys.prefix
+    assert probe["fast"] is True
+    # Bode plot, Pareto front, and the study's Figure 9b and Figure 8 images.
+    assert _figure_count(nb) == 4
+
+
+def test_study_notebook_lqr_margins_match_python_control(executed):
+    control = pytest.importorskip("control")
+    _, probe = executed(NB2)
+    A, B = _quarter_car_matrices()
+    K = np.asarray(probe["K"]).reshape(1, 4)
+    assert np.all(np.linalg.eigvals(A - B @ K).real < 0)
+    loop = control.ss(A, B, K, np.zeros((1, 1)))  # L(s) = K (sI - A)^-1 B
+    gm, pm, _, _, wgc, _ = control.stability_margins(loop, returnall=True)
+    # Upper gain margin: the smallest gain ratio > 1 at the phase crossovers.
+    gm_up_db = 20 * np.log10(min(g for g in np.atleast_1d(gm) if g > 1))
+    # python-control locates crossovers by interpolation and the package by
+    # brentq on a dense grid: 0.05 deg and 0.05 dB cover both.
+    assert abs(probe["gain_margin_upper_db"] - gm_up_db) < 0.05
+    pm = np.atleast_1d(pm)
+    assert abs(probe["phase_margin_deg"] - np.min(np.abs(pm))) < 0.05
+    # Delay margin: smallest PM_i / w_i with PM_i taken in [0, 2 pi).
+    delay = min(np.radians(p % 360.0) / w for p, w in zip(pm, np.atleast_1d(wgc)))
+    assert math.isclose(probe["delay_margin_s"], delay, rel_tol=1e-3)
+
+
+def test_study_notebook_pareto_front_is_monotone(executed):
+    _, probe = executed(NB2)
+    bounds = np.asarray(probe["front_tire_load_bounds"])
+    accel = np.asarray(probe["front_accel"])
+    load = np.asarray(probe["front_tire_load"])
+    assert len(bounds) == 10
+    assert np.all(np.isfinite(accel)), "every point of the auto range should be feasible"
+    assert len(set(probe["front_deflection_bounds"])) == 1
+    order = np.argsort(bounds)
+    # Loosening the tire-load bound cannot raise the optimal RMS acceleration;
+    # each point meets its own bound. 1e-4 relative covers the interior-point
+    # solver's tolerance on the scaled problem.
+    assert np.all(np.diff(accel[order]) <= 1e-4 * accel[order][:-1])
+    assert np.all(load <= bounds * (1 + 1e-4))
+
+
+def test_study_notebook_shows_table5(executed):
+    nb, probe = executed(NB2)
+    shown = [o.data["text/markdown"] for o in _outputs(nb)
+             if o.output_type == "display_data" and "text/markdown" in o.data]
+    assert shown == [probe["table5_md"]]
+    table = probe["table5"]
+    assert set(table) == {"iso-c", "bump"}
+    for road, by_ctrl in table.items():
+        assert set(by_ctrl) == {"passive", "lqr", "fpl"}
+        for name in ("lqr", "fpl"):
+            # The paper's Table 5 ordering: both active designs lower the RMS body
+            # acceleration against the passive suspension on both roads.
+            assert by_ctrl[name]["rms_body_accel"] < by_ctrl["passive"]["rms_body_accel"], (
+                road, name)
+    md = probe["table5_md"]
+    for label, name in (("PS", "passive"), ("LQR", "lqr"), ("FPL", "fpl")):
+        row = next(line for line in md.splitlines() if line.startswith(f"| {label} |"))
+        assert f"{table['iso-c'][name]['rms_body_accel']:.4g}" in row
