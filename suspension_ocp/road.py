@@ -39,6 +39,7 @@ frequency (at 10 m/s and ``dt = 0.01 s`` the level at 2.83 1/m is 31 % above
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -50,6 +51,7 @@ import numpy as np
 from scipy import signal
 
 from .exceptions import RoadError
+from .validation import check_number
 
 __all__ = [
     "ISO8608_CLASSES",
@@ -96,23 +98,7 @@ _GRID_SLACK = 1e-9
 
 
 # ----------------------------------------------------------------------------- checks
-def _number(name: str, value: Any, unit: str, *, minimum: float | None = 0.0,
-            strict: bool = True, fix: str = "") -> float:
-    """Return ``value`` as a finite float in range, or raise :class:`RoadError`."""
-    if minimum is None:
-        rng_text = "finite"
-    else:
-        rng_text = f"{'>' if strict else '>='} {minimum:g}"
-    tail = f"; {fix}" if fix else ""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise RoadError(f"{name} must be a number {rng_text} {unit}; got {value!r}{tail}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise RoadError(f"{name} must be finite ({rng_text} {unit}); got {value!r}{tail}")
-    if minimum is not None and (x <= minimum if strict else x < minimum):
-        raise RoadError(f"{name} must be {rng_text} {unit}; got {value!r}{tail}")
-    return x
-
+_number = functools.partial(check_number, error=RoadError)
 
 def _n_samples(duration: float, dt: float) -> int:
     """Samples of the grid ``0, dt, ..., <= duration`` (at least 1)."""

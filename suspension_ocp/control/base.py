@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError
+from ..validation import check_number
 
 __all__ = ["Controller", "cascade", "make_controller", "check_period"]
 
@@ -108,9 +109,7 @@ class Controller:
 
 def check_period(period: float) -> float:
     """Validate a sampling period in seconds."""
-    if not (isinstance(period, (int, float)) and np.isfinite(period) and period > 0):
-        raise ControllerError(f"period must be a finite number of seconds > 0; got {period!r}")
-    return float(period)
+    return check_number("period", period, "s", error=ControllerError)
 
 
 def make_controller(

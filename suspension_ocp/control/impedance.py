@@ -24,6 +24,7 @@ positive when the tire extends (the contact force drops).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any, ClassVar
 
@@ -35,6 +36,7 @@ from ..exceptions import ControllerError, ParameterError
 from ..models.linear import _strip_unit
 from ..models.plant import Plant
 from ..params import GRAVITY, ParamsBase, VehicleParams, quantity
+from ..validation import check_number
 from .base import Controller, check_period, make_controller
 
 __all__ = [
@@ -354,10 +356,4 @@ def _check_params(params: Any) -> None:
         )
 
 
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ParameterError(f"{name} must be a finite number > 0; got {value!r}")
-    v = float(value)
-    if not (math.isfinite(v) and v > 0):
-        raise ParameterError(f"{name} must be finite and > 0; got {value!r}")
-    return v
+_positive = functools.partial(check_number, error=ParameterError)

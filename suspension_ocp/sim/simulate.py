@@ -16,6 +16,7 @@ velocity are exact at every RK4 stage.
 
 from __future__ import annotations
 
+import functools
 import math
 import time as _time
 from collections import OrderedDict
@@ -29,6 +30,7 @@ from ..control.base import Controller
 from ..exceptions import ControllerError, SimulationError
 from ..metrics import suspension_metrics
 from ..models.plant import Plant
+from ..validation import check_number
 from .result import SimulationResult
 
 __all__ = ["simulate", "closed_loop_step", "rk4_step", "rollout_function", "BLOCK_PERIODS"]
@@ -121,12 +123,7 @@ def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_period
     return fun
 
 
-def _check_number(name: str, value: Any, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value <= 0:
-        raise SimulationError(f"{name} must be a finite number of {unit} > 0; got {value!r}")
-    return float(value)
-
+_check_number = functools.partial(check_number, error=SimulationError)
 
 def simulate(
     plant: Plant,

@@ -43,6 +43,7 @@ force there.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -58,6 +59,7 @@ from ..params import VehicleParams
 from ..road import RoadProfile
 from ..sim.result import SimulationResult
 from ..sim.simulate import simulate
+from ..validation import check_number
 
 __all__ = [
     "STEP_TIME",
@@ -81,13 +83,7 @@ _SWEEPS = 30
 """Most Gauss-Seidel sweeps over the two chambers (converges in 2-3 with the defaults)."""
 
 
-def _number(name: str, value: Any, unit: str, *, positive: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or (positive and value <= 0):
-        what = "> 0" if positive else "finite"
-        raise ParameterError(f"{name} must be a finite number of {unit} {what}; got {value!r}")
-    return float(value)
-
+_number = functools.partial(check_number, error=ParameterError)
 
 def _step_demand(plant: Any, *, level: float, t_on: float, period: float) -> Any:
     """Outer block: a constant demand ``level`` (N) from ``t_on`` (s) on, zero before.
@@ -161,7 +157,7 @@ def force_step_response(
     ControllerError
         For a bad ``k_p`` (see :func:`~suspension_ocp.control.force_loop.force_loop`).
     """
-    step = _number("step", step, "N", positive=False)
+    step = _number("step", step, "N", minimum=None)
     duration = _number("duration", duration, "s")
     if duration <= 2 * STEP_TIME:
         raise ParameterError(

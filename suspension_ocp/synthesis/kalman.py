@@ -22,9 +22,9 @@ a sensor sampled every ``T`` s (Nyquist band ``1 / (2 T)``) gives
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -33,6 +33,7 @@ from scipy.signal import cont2discrete
 from ..exceptions import SynthesisError
 from ..models.linear import LinearSystem, _plain, _strip_unit
 from ..road import road_roughness
+from ..validation import check_number
 
 __all__ = [
     "PAPER_SENSORS",
@@ -511,14 +512,7 @@ def _check_detectable_discrete(Ad: np.ndarray, C: np.ndarray, names: Sequence[st
                 )
 
 
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise SynthesisError(f"{name} must be a finite number > 0; got {value!r}")
-    v = float(value)
-    if not (math.isfinite(v) and v > 0):
-        raise SynthesisError(f"{name} must be finite and > 0; got {value!r}")
-    return v
-
+_positive = functools.partial(check_number, error=SynthesisError)
 
 def _frozen(arr: np.ndarray) -> np.ndarray:
     arr = np.array(arr)

@@ -29,7 +29,7 @@ of :func:`output_weights` with other output names.
 from __future__ import annotations
 
 import dataclasses
-import math
+import functools
 from collections.abc import Mapping
 from typing import Any
 
@@ -38,6 +38,7 @@ import scipy.linalg
 
 from ..exceptions import SynthesisError
 from ..models.linear import LinearSystem, _plain
+from ..validation import check_number
 
 __all__ = [
     "LQRResult",
@@ -350,14 +351,7 @@ def riccati_residual(
     return float(np.linalg.norm(lhs, "fro"))
 
 
-def _finite(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise SynthesisError(f"{name} must be a finite number; got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise SynthesisError(f"{name} must be finite; got {value!r}")
-    return v
-
+_finite = functools.partial(check_number, minimum=None, error=SynthesisError)
 
 def _matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
     try:

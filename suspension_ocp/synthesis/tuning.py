@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import math
 import sys as _pysys
 import time
@@ -70,6 +71,7 @@ from ..exceptions import InfeasibleDesignError, SuspensionOCPError, SynthesisErr
 from ..models.linear import LinearSystem
 from ..params import VehicleParams
 from ..road import road_roughness
+from ..validation import check_number
 from .kalman import road_velocity_intensity
 
 __all__ = [
@@ -153,14 +155,7 @@ def _roughness(roughness: str | float) -> float:
     return _positive("roughness", roughness, "m^3 (G_q(n0))")
 
 
-def _positive(name: str, value: Any, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise SuspensionOCPError(f"{name} must be a number > 0 {unit}; got {value!r}")
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise SuspensionOCPError(f"{name} must be a finite number > 0 {unit}; got {value!r}")
-    return value
-
+_positive = functools.partial(check_number, error=SuspensionOCPError)
 
 # -------------------------------------------------------------------- plant data
 
@@ -1609,7 +1604,12 @@ def controller_rms(
         raise SynthesisError(f"the closed loop with controller {controller.name!r} is unstable")
     Qz = np.zeros_like(Phi)
     Qz[:na, :na] = Qd
-    P = sla.solve_discrete_lyapunov(Phi, Qz)
+    # Forces (~1e4 N) sit beside displacements (~1e-3 m): balance by a diagonal
+    # similarity T before solving, then map back (P = T Pb T^T).
+    Phib, T = sla.matrix_balance(Phi, permute=False, separate=True)
+    t = T[0]
+    Pb = sla.solve_discrete_lyapunov(Phib, Qz / np.outer(t, t))
+    P = Pb * np.outer(t, t)
     out = {}
     for name in QUANTITIES:
         base = np.concatenate([ch.c[name], [-alpha * _road_velocity_row(sys, name)]])
