@@ -168,3 +168,28 @@ def test_result_save_load_and_pandas(plant, tmp_path):
     assert window["peak_body_accel"] == pytest.approx(res.metrics["peak_body_accel"])
     with pytest.raises(SimulationError, match="available"):
         res.signal("nope")
+
+
+def test_rollout_function_is_one_differentiable_graph(plant):
+    """Gradient of a cost through 300 closed-loop steps matches central differences."""
+    import casadi as ca
+
+    from suspension_ocp.sim.simulate import rollout_function
+
+    ctrl = passive(plant, period=1e-3)
+    n = 300
+    fun = rollout_function(plant, ctrl, 1e-3, 1, n)
+    t = np.arange(n) * 1e-3
+    z = 0.01 * np.sin(2 * np.pi * 2.0 * t)
+    Z = np.vstack([z, 0.01 * 2 * np.pi * 2.0 * np.cos(2 * np.pi * 2.0 * t)])
+    x0 = ca.MX.sym("x0", 4)
+    _, _, _, Y, _, _ = fun(x0, ca.DM(0, 1), ca.DM([0.0]), Z, ca.DM(0, n))
+    cost = ca.sumsqr(Y[plant.output_index("suspension_deflection"), :])
+    grad = ca.Function("g", [x0], [cost, ca.gradient(cost, x0)])
+    base = np.array([1e-3, -2e-4, 0.01, -0.02])
+    _, g = grad(base)
+    h = 1e-7
+    fd = [(float(grad(base + h * e)[0]) - float(grad(base - h * e)[0])) / (2 * h)
+          for e in np.eye(4)]
+    # The cost is quadratic in x0, so central differences are exact up to round-off.
+    np.testing.assert_allclose(np.array(g).ravel(), fd, rtol=1e-5, atol=1e-12)
