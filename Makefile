@@ -40,6 +40,7 @@ test-notebooks: $(VENV)/.installed-test
 bench: $(VENV)/.installed-test
 	$(PY) benchmarks/simulation.py
 	$(PY) benchmarks/tuning.py
+	$(PY) benchmarks/compile.py
 
 lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check suspension_ocp tests benchmarks

@@ -193,3 +193,37 @@ def test_rollout_function_is_one_differentiable_graph(plant):
           for e in np.eye(4)]
     # The cost is quadratic in x0, so central differences are exact up to round-off.
     np.testing.assert_allclose(np.array(g).ravel(), fd, rtol=1e-5, atol=1e-12)
+
+
+def test_compiled_rollout_matches_the_interpreted_one(plant):
+    """compile=True runs the same graph as C: identical trajectories to round-off."""
+    from suspension_ocp.studies.designs import build_design
+
+    d = build_design("lqr", ideal_force=True)
+    road = bump_road(speed=10.0, duration=2.0, dt=1e-3)
+    vm = simulate(d.plant, d.controller, road, dt=d.dt)
+    c = simulate(d.plant, d.controller, road, dt=d.dt, compile=True)
+    assert c.metadata["compiled"] is True
+    # Same operations in another order of evaluation: 1e-9 of the signal's peak.
+    scale = np.max(np.abs(vm.outputs), axis=0) + 1e-30
+    assert np.max(np.abs(c.outputs - vm.outputs) / scale) < 1e-9
+
+
+def test_compile_without_a_c_compiler_is_a_clear_error(tmp_path):
+    """With no gcc on PATH, compile=True raises SimulationError saying what is missing."""
+    import subprocess
+    import sys
+
+    code = ("from suspension_ocp.studies.designs import build_design\n"
+            "from suspension_ocp.road import bump_road\n"
+            "from suspension_ocp.sim.simulate import simulate\n"
+            "from suspension_ocp.exceptions import SimulationError\n"
+            "d = build_design('passive')\n"
+            "try:\n"
+            "    simulate(d.plant, d.controller, bump_road(duration=2.0), compile=True)\n"
+            "except SimulationError as e:\n"
+            "    print('ERR', e)\n")
+    proc = subprocess.run([sys.executable, "-c", code], env={"PATH": str(tmp_path)},
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert "ERR compile=True needs a C compiler" in proc.stdout, proc.stdout + proc.stderr
+    assert "gcc" in proc.stdout

@@ -33,7 +33,10 @@ from ..models.plant import Plant
 from ..validation import check_number
 from .result import SimulationResult
 
-__all__ = ["simulate", "closed_loop_step", "rk4_step", "rollout_function", "BLOCK_PERIODS"]
+__all__ = [
+    "simulate", "closed_loop_step", "rk4_step", "rollout_function", "BLOCK_PERIODS",
+    "JIT_OPTIONS",
+]
 
 _CACHE: OrderedDict[tuple, tuple] = OrderedDict()
 _CACHE_SIZE = 32
@@ -60,13 +63,21 @@ def rk4_step(plant: Plant, dt: float) -> ca.Function:
     return ca.Function("rk4", [x, u, z], [x_next], ["x", "u", "z"], ["x_next"])
 
 
-def closed_loop_step(plant: Plant, controller: Controller, dt: float, n_sub: int) -> ca.Function:
+JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
+"""CasADi options of a step compiled to C (:func:`closed_loop_step` with ``compile=True``)."""
+
+
+def closed_loop_step(
+    plant: Plant, controller: Controller, dt: float, n_sub: int, *, compile: bool = False
+) -> ca.Function:
     """The closed loop over one controller period, as one CasADi Function.
 
     Inputs ``(xp, xc, u_prev, Z, r)`` with ``Z`` of shape (2, n_sub) (road
     height at each plant step start and road velocity over it); outputs
     ``(xp_next, xc_next, u, Y, X, aux)`` with ``Y``, ``X`` of shape
-    (n, n_sub): outputs and states at each plant step start.
+    (n, n_sub): outputs and states at each plant step start. With
+    ``compile=True`` the Function is generated as C and compiled by the
+    system's C compiler (CasADi JIT, :data:`JIT_OPTIONS`).
     """
     step = rk4_step(plant, dt)
     xp = ca.SX.sym("xp", plant.n_states)
@@ -82,17 +93,35 @@ def closed_loop_step(plant: Plant, controller: Controller, dt: float, n_sub: int
         xs.append(x)
         ys.append(plant.outputs(x, u, Z[:, j]))
         x = step(x, u, Z[:, j])
-    return ca.Function(
+    args = (
         "closed_loop_step",
         [xp, xc, u_prev, Z, r],
         [x, xc_next, u, ca.horzcat(*ys), ca.horzcat(*xs), aux],
         ["xp", "xc", "u_prev", "Z", "r"],
         ["xp_next", "xc_next", "u", "Y", "X", "aux"],
     )
+    if not compile:
+        return ca.Function(*args)
+    try:
+        fun = ca.Function(*args, JIT_OPTIONS)
+        fun(*[ca.DM.zeros(fun.sparsity_in(i)) for i in range(fun.n_in())])
+    except RuntimeError as exc:
+        raise SimulationError(
+            "compile=True needs a C compiler: CasADi's 'shell' JIT plugin calls gcc, which "
+            "must be on PATH (or use compile=False); compilation failed: "
+            f"{str(exc).splitlines()[-1][:200]}"
+        ) from None
+    return fun
 
 
 def rollout_function(
-    plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int
+    plant: Plant,
+    controller: Controller,
+    dt: float,
+    n_sub: int,
+    n_periods: int,
+    *,
+    compile: bool = False,
 ) -> ca.Function:
     """The closed loop over ``n_periods`` controller periods as one CasADi graph.
 
@@ -102,7 +131,7 @@ def rollout_function(
     each), so :func:`simulate` evaluates a block of :data:`BLOCK_PERIODS`
     periods repeatedly instead of one graph of the whole run.
     """
-    step = closed_loop_step(plant, controller, dt, n_sub)
+    step = closed_loop_step(plant, controller, dt, n_sub, compile=compile)
     return step.mapaccum("rollout", n_periods, [0, 1, 2], [0, 1, 2])
 
 
@@ -110,13 +139,14 @@ BLOCK_PERIODS = 1000
 """Controller periods per roll-out block evaluated by :func:`simulate`."""
 
 
-def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int):
-    key = (id(plant), id(controller), dt, n_sub, n_periods)
+def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int,
+           compile: bool):
+    key = (id(plant), id(controller), dt, n_sub, n_periods, compile)
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is plant and hit[1] is controller:
         _CACHE.move_to_end(key)
         return hit[2]
-    fun = rollout_function(plant, controller, dt, n_sub, n_periods)
+    fun = rollout_function(plant, controller, dt, n_sub, n_periods, compile=compile)
     _CACHE[key] = (plant, controller, fun)
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
@@ -134,6 +164,7 @@ def simulate(
     duration: float | None = None,
     x0: Any = None,
     reference: Any = None,
+    compile: bool = False,
 ) -> SimulationResult:
     """Simulate ``controller`` on ``plant`` over ``road``.
 
@@ -156,6 +187,11 @@ def simulate(
     reference : array_like, optional
         Controller reference, constant (n_r,) or per controller sample
         (n_ctrl, n_r); default zero.
+    compile : bool
+        Compile the closed-loop step to C first (CasADi JIT; needs a C
+        compiler). Costs a few seconds once per plant/controller pair and
+        process, then runs about 4 times faster (``benchmarks/compile.py``):
+        worth it for batches of runs on one design.
 
     Returns
     -------
@@ -223,7 +259,7 @@ def simulate(
     if pad:
         Z = np.hstack([Z, np.vstack([np.full(pad * n_sub, z[-1]), np.zeros(pad * n_sub)])])
         R = np.hstack([R, np.repeat(R[:, -1:], pad, axis=1)])
-    fun = _block(plant, controller, dt, n_sub, block)
+    fun = _block(plant, controller, dt, n_sub, block, bool(compile))
     xp, xc, up = xp0, controller.x0, plant.u_eq
     chunks: list[tuple[np.ndarray, ...]] = []
     t0 = _time.perf_counter()
@@ -285,6 +321,7 @@ def simulate(
         "travel_limit_m": vehicle.travel_limit,
         "static_wheel_load_N": vehicle.static_wheel_load,
         "wall_time_s": wall,
+        "compiled": bool(compile),
     }
     return SimulationResult(
         time=time, states=X, outputs=Y, commands=U, aux=A, road_height=z[:-1],
