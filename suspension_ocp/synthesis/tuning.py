@@ -379,6 +379,17 @@ def _scale(sys: LinearSystem, ch: _Channels) -> _Scaled:
 # ---------------------------------------------------------------------------- LMI
 
 
+def _progress_bar(done: int, total: int, text: str, *, width: int = 24) -> None:
+    """A bar redrawn in place on a terminal; one line per step when stderr is a file."""
+    filled = round(width * done / total)
+    bar = f"pareto [{'#' * filled}{'.' * (width - filled)}] {done}/{total} {text}"
+    if _pysys.stderr.isatty():
+        end = "\n" if done == total else ""
+        print(f"\r{bar:<110.110}", end=end, file=_pysys.stderr, flush=True)
+    else:
+        print(bar, file=_pysys.stderr, flush=True)
+
+
 def _setup(sys, roughness, speed, vehicle, force_authority, n_sigma, *, max_deflection_rms,
            max_tire_load_rms, max_force_rms):
     """Road PSD, output channels, resolved RMS bounds and the scaled plant of a design."""
@@ -858,12 +869,9 @@ def pareto_front(
                 out[name][i] = rms[name]
             gains[i] = K.ravel()
         if progress:
-            print(
-                f"pareto {i + 1}/{n}: tire load <= {t:.4g} N, deflection <= {d:.4g} m: "
-                + (f"accel {out['body_accel'][i]:.4g} m/s^2" if K is not None else st),
-                file=_pysys.stderr,
-                flush=True,
-            )
+            _progress_bar(i + 1, n, f"tire load <= {t:.4g} N, deflection <= {d:.4g} m: "
+                          + (f"accel {out['body_accel'][i]:.4g} m/s^2" if K is not None
+                             else str(st)))
     return ParetoFront(
         tire_load_bounds=np.array([g[0] for g in grid]),
         deflection_bounds=np.array([g[1] for g in grid]),
