@@ -238,6 +238,23 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .export import build_shared_library, export_controller
+    from .studies.designs import build_design
+
+    if args.controller == "passive":
+        raise SuspensionOCPError("the passive suspension has no controller to export")
+    design = build_design(args.controller, vehicle=_vehicle(args), actuator=_actuator(args),
+                          speed=args.speed, road_class=_road_class(args.road),
+                          ideal_force=args.ideal_force)
+    exp = export_controller(design.controller, args.out, name=f"{args.controller}_step")
+    print(f"wrote {exp.c_file}, {exp.h_file} and {exp.manifest} "
+          f"(period {design.controller.period * 1e3:g} ms)")
+    if args.build:
+        print(f"built {build_shared_library(exp)}")
+    return 0
+
+
 def _build_parser() -> argparse.ArgumentParser:
     from .studies.designs import design_names
 
@@ -305,6 +322,18 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="number of points of the comfort / grip front to write")
     tun.add_argument("--out", default="results/tuning", help="folder for pareto.csv/png")
     tun.set_defaults(func=_cmd_tune)
+
+    exp = sub.add_parser("export", help="write a controller step as self-contained C")
+    exp.add_argument("--controller", default="fpl", choices=design_names())
+    exp.add_argument("--speed", type=float, default=10.0, help="design speed [m/s]")
+    exp.add_argument("--road", default="iso-c", help="design road class (iso-a ... iso-h)")
+    exp.add_argument("--vehicle", default=None, help="parameter TOML")
+    exp.add_argument("--ideal-force", action="store_true",
+                     help="the outer controller alone (force demand out), no force loop")
+    exp.add_argument("--out", default="export", help="output folder")
+    exp.add_argument("--build", action="store_true",
+                     help="also compile a shared library (gcc -std=c99 -Wall -Werror -O2)")
+    exp.set_defaults(func=_cmd_export)
 
     rep = sub.add_parser("reproduce", help="run the paper's study and write results/")
     rep.add_argument("--out", default="results", help="output folder")
