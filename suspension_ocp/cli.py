@@ -44,7 +44,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     road_name = "file" if args.road_file else args.road
     design = build_design(args.controller, vehicle=vehicle, actuator=actuator,
                           speed=args.speed, road_class=_road_class(road_name),
-                          ideal_force=args.ideal_force)
+                          ideal_force=args.ideal_force, tire=args.tire)
     road_dt = args.road_dt if road_name.startswith("iso-") else design.dt
     road = road_from_name(road_name, speed=args.speed, duration=args.duration,
                           dt=road_dt, seed=args.seed, road_file=args.road_file)
@@ -59,6 +59,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "dt": design.dt,
         "road_dt": road_dt,
         "ideal_force": args.ideal_force,
+        "tire": args.tire,
         "vehicle": args.vehicle or "paper (Table 4)",
     }
     if args.plot:
@@ -276,6 +277,9 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="step of the random road [s] (the paper's 0.01 s; interpolated)")
     sim.add_argument("--ideal-force", action="store_true",
                      help="drive an ideal force actuator instead of the hydraulic cylinder")
+    sim.add_argument("--tire", default="linear", choices=("linear", "unilateral"),
+                     help="linear (the paper's: the tire also pulls) or unilateral "
+                          "(the wheel leaves the road)")
     sim.add_argument("--vehicle", default=None, help="parameter TOML (see `params --write`)")
     sim.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     sim.add_argument("--plot", default=None, help="write the time-series figure (PNG)")

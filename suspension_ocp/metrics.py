@@ -112,7 +112,8 @@ def suspension_metrics(
         "peak_dynamic_tire_load": peak(fdl),
         "max_travel": max_travel,
         "travel_ok": bool(max_travel <= travel_limit),
-        "tire_lift_off_fraction": float(np.mean(fdl > static_wheel_load)),
+        # >=: a unilateral tire in the air has F_dl equal to the static load exactly.
+        "tire_lift_off_fraction": float(np.mean(fdl >= static_wheel_load)),
     }
     if actuator_force is not None:
         f = _series("actuator_force", actuator_force)

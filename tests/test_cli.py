@@ -148,3 +148,15 @@ def test_tune_writes_a_front_that_respects_its_bounds(capsys, tmp_path):
     for row in rows:
         if row[defl_key] not in ("", "nan"):
             assert float(row[defl_key]) <= 0.004 * (1 + 1e-4)
+
+
+def test_simulate_unilateral_tire(capsys, vehicle):
+    code, out, _ = run(capsys, "simulate", "--road", "bump", "--duration", "3", "--json",
+                       "--tire", "unilateral")
+    assert code == 0
+    data = json.loads(out)
+    assert data["settings"]["tire"] == "unilateral"
+    assert data["tire_lift_off_fraction"] > 0.0
+    code, out, _ = run(capsys, "simulate", "--road", "bump", "--duration", "3", "--json")
+    # The linear tire pulls the wheel back instead, so it reports more lift-off-time load.
+    assert json.loads(out)["tire_lift_off_fraction"] != data["tire_lift_off_fraction"]

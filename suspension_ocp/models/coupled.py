@@ -89,7 +89,10 @@ make-up flow (nonzero only when a chamber leaves [p_o, p_s])."""
 
 
 def hydraulic_quarter_car(
-    vehicle: VehicleParams | None = None, actuator: ActuatorParams | None = None
+    vehicle: VehicleParams | None = None,
+    actuator: ActuatorParams | None = None,
+    *,
+    tire: str = "linear",
 ) -> Plant:
     """The quarter car (2) with the valve-controlled asymmetric cylinder (11)-(18).
 
@@ -99,6 +102,9 @@ def hydraulic_quarter_car(
         Defaults to the paper's Table 4.
     actuator : ActuatorParams, optional
         Defaults to :meth:`ActuatorParams.paper`.
+    tire : str
+        ``"linear"`` (the paper's) or ``"unilateral"``
+        (:data:`~suspension_ocp.models.quarter_car.TIRE_MODELS`).
 
     Returns
     -------
@@ -118,7 +124,7 @@ def hydraulic_quarter_car(
     hyd = hydraulic_expressions(
         actuator, x_p, v_p, x[4], x[5], x[6], u[0], static_force=op.static_force
     )
-    xdot_qc, y_qc = quarter_car_expressions(vehicle, x[:4], hyd.force, w)
+    xdot_qc, y_qc = quarter_car_expressions(vehicle, x[:4], hyd.force, w, tire=tire)
     xdot = ca.vertcat(xdot_qc, hyd.spool_rate, hyd.pressure_rate_1, hyd.pressure_rate_2)
     check_flow = hyd.relief_flow_1 + hyd.relief_flow_2 + hyd.makeup_flow_1 + hyd.makeup_flow_2
     y = ca.vertcat(
@@ -134,7 +140,7 @@ def hydraulic_quarter_car(
     x_eq = np.zeros(len(HYDRAULIC_STATES))
     x_eq[4:] = (op.spool_position, op.chamber_pressure_1, op.chamber_pressure_2)
     return Plant(
-        name="hydraulic_quarter_car",
+        name="hydraulic_quarter_car" if tire == "linear" else f"hydraulic_quarter_car_{tire}_tire",
         dynamics=ca.Function("dynamics", [x, u, w], [xdot], ["x", "u", "w"], ["xdot"]),
         outputs=ca.Function("outputs", [x, u, w], [y], ["x", "u", "w"], ["y"]),
         state_names=HYDRAULIC_STATES,
@@ -144,6 +150,7 @@ def hydraulic_quarter_car(
         u_eq=np.array([op.spool_position]),
         params={"vehicle": vehicle, "actuator": actuator, "operating_point": op},
         notes=(
+            f"tire model: {tire}",
             "the cylinder carries F_0 = share*m_s*g statically; actuator_force is the "
             "increment A1 p1 - A2 p2 - B_p v_p - F_0 (NOTES.md, Hydraulic actuator)",
             "continuity (17)-(18) read with chamber 2 shrinking on extension "

@@ -18,10 +18,12 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..exceptions import ParameterError
 from ..params import VehicleParams
 from .plant import Plant
 
 __all__ = [
+    "TIRE_MODELS",
     "QUARTER_CAR_STATES",
     "QUARTER_CAR_OUTPUTS",
     "quarter_car",
@@ -37,6 +39,11 @@ QUARTER_CAR_STATES = (
 )
 """State (3): z_s - z_u, z_u - z_r, dz_s, dz_u."""
 
+TIRE_MODELS = ("linear", "unilateral")
+"""Tire models: ``"linear"`` (the paper's: the tire also pulls), ``"unilateral"``
+(the tire only pushes: the contact force ``F_static - F_dl`` is clipped at zero,
+so the wheel flies when it would otherwise be pulled down)."""
+
 QUARTER_CAR_OUTPUTS = (
     "body_accel [m/s^2]",
     "suspension_deflection [m]",
@@ -51,7 +58,14 @@ QUARTER_CAR_OUTPUTS = (
 """Outputs of every quarter-car-based plant, in this order, first."""
 
 
-def suspension_forces(vehicle: VehicleParams, x, w):
+def check_tire(tire: str) -> str:
+    """Validate a tire model name (:data:`TIRE_MODELS`)."""
+    if tire not in TIRE_MODELS:
+        raise ParameterError(f"tire must be one of {', '.join(TIRE_MODELS)}; got {tire!r}")
+    return tire
+
+
+def suspension_forces(vehicle: VehicleParams, x, w, *, tire: str = "linear"):
     """Suspension and tire forces of (2) and (7) for state ``x`` and road ``w``.
 
     Returns
@@ -61,28 +75,32 @@ def suspension_forces(vehicle: VehicleParams, x, w):
         when it pulls the body down and the wheel up.
     f_dl : expression
         Wheel dynamic load (7): ``k_t (z_u - z_r) + c_t (dz_u - dz_r)`` (N),
-        positive when the tire extends (the contact force drops).
+        positive when the tire extends (the contact force drops). With
+        ``tire="unilateral"`` it is capped at the static wheel load: the
+        contact force ``(m_s + m_u) g - F_dl`` cannot go below zero.
     """
     v = vehicle
     f_susp = v.suspension_stiffness * x[0] + v.suspension_damping * (x[2] - x[3])
     f_dl = v.tire_stiffness * x[1] + v.tire_damping * (x[3] - w[1])
+    if check_tire(tire) == "unilateral":
+        f_dl = ca.fmin(f_dl, v.static_wheel_load)
     return f_susp, f_dl
 
 
-def _accelerations(vehicle: VehicleParams, x, force, w):
-    f_susp, f_dl = suspension_forces(vehicle, x, w)
+def _accelerations(vehicle: VehicleParams, x, force, w, tire: str):
+    f_susp, f_dl = suspension_forces(vehicle, x, w, tire=tire)
     ddz_s = (-f_susp + force) / vehicle.sprung_mass
     ddz_u = (f_susp - force - f_dl) / vehicle.unsprung_mass
     return ddz_s, ddz_u, f_dl
 
 
-def quarter_car_expressions(vehicle: VehicleParams, x, force, w):
+def quarter_car_expressions(vehicle: VehicleParams, x, force, w, *, tire: str = "linear"):
     """Symbolic ``xdot`` and output list of the quarter car for actuator ``force``.
 
     Shared by :func:`quarter_car` and the hydraulic coupled plant, so both
-    have the same mechanics and the same first outputs.
+    have the same mechanics (and tire model) and the same first outputs.
     """
-    ddz_s, ddz_u, f_dl = _accelerations(vehicle, x, force, w)
+    ddz_s, ddz_u, f_dl = _accelerations(vehicle, x, force, w, tire)
     xdot = ca.vertcat(x[2] - x[3], x[3] - w[1], ddz_s, ddz_u)
     z_u = x[1] + w[0]
     z_s = x[0] + z_u
@@ -90,13 +108,15 @@ def quarter_car_expressions(vehicle: VehicleParams, x, force, w):
     return xdot, y
 
 
-def quarter_car(vehicle: VehicleParams | None = None) -> Plant:
+def quarter_car(vehicle: VehicleParams | None = None, *, tire: str = "linear") -> Plant:
     """The active quarter car (2) with an ideal force actuator.
 
     Parameters
     ----------
     vehicle : VehicleParams, optional
         Defaults to the paper's Table 4.
+    tire : str
+        ``"linear"`` (the paper's model) or ``"unilateral"`` (:data:`TIRE_MODELS`).
 
     Returns
     -------
@@ -108,9 +128,9 @@ def quarter_car(vehicle: VehicleParams | None = None) -> Plant:
     x = ca.SX.sym("x", 4)
     u = ca.SX.sym("u", 1)
     w = ca.SX.sym("w", 2)
-    xdot, y = quarter_car_expressions(vehicle, x, u[0], w)
+    xdot, y = quarter_car_expressions(vehicle, x, u[0], w, tire=tire)
     return Plant(
-        name="quarter_car",
+        name="quarter_car" if tire == "linear" else f"quarter_car_{tire}_tire",
         dynamics=ca.Function("dynamics", [x, u, w], [xdot], ["x", "u", "w"], ["xdot"]),
         outputs=ca.Function("outputs", [x, u, w], [ca.vertcat(*y)], ["x", "u", "w"], ["y"]),
         state_names=QUARTER_CAR_STATES,
@@ -122,6 +142,7 @@ def quarter_car(vehicle: VehicleParams | None = None) -> Plant:
         notes=(
             "state matrices derived from equations (1)-(2) with tire damping c_t; "
             "the paper's printed A_ps/A_as omit c_t (and c_s in A_as) and print +k_t/m_u",
+            f"tire model: {tire}",
         ),
     )
 

@@ -35,7 +35,7 @@ from ..control.state_feedback import lqg, state_feedback
 from ..exceptions import ControllerError
 from ..models.linear import LinearSystem
 from ..models.plant import Plant
-from ..models.quarter_car import quarter_car
+from ..models.quarter_car import check_tire, quarter_car
 from ..params import VehicleParams
 from ..synthesis.kalman import discrete_kalman, road_velocity_intensity
 from ..synthesis.lqr import LQRResult, paper_lqr
@@ -160,25 +160,27 @@ OUTER: dict[str, Callable[..., Controller]] = {
 """Outer (force-demand) controllers ``(plant, vehicle, speed, road_class, period)``."""
 
 
-def _passive(vehicle, actuator, speed, road_class, ideal_force) -> Design:
-    plant = quarter_car(vehicle)
+def _passive(vehicle, actuator, speed, road_class, ideal_force, tire) -> Design:
+    plant = quarter_car(vehicle, tire=tire)
     return Design("passive", plant, passive(plant, period=IDEAL_PERIOD), IDEAL_PERIOD,
                   notes=("passive suspension (1): spring k_s and damper c_s only",))
 
 
 def _active(name: str):
-    def build(vehicle, actuator, speed, road_class, ideal_force) -> Design:
+    def build(vehicle, actuator, speed, road_class, ideal_force, tire) -> Design:
         outer = OUTER[name]
         qc = quarter_car(vehicle)
         margin_ctrl = outer(qc, vehicle, speed, road_class, IDEAL_PERIOD)
         margin_plant = qc.linearize()
         if ideal_force:
-            return Design(name, qc, margin_ctrl, IDEAL_PERIOD, margin_plant, margin_ctrl,
+            # Same output labels for every tire model: the controller carries over.
+            plant = qc if tire == "linear" else quarter_car(vehicle, tire=tire)
+            return Design(name, plant, margin_ctrl, IDEAL_PERIOD, margin_plant, margin_ctrl,
                           notes=(f"{name} on an ideal force actuator",))
         from ..control.force_loop import force_loop
         from ..models.coupled import hydraulic_quarter_car, recommended_step
 
-        plant = hydraulic_quarter_car(vehicle, actuator)
+        plant = hydraulic_quarter_car(vehicle, actuator, tire=tire)
         dt, period = recommended_step(plant)
         ctrl = cascade(outer(plant, vehicle, speed, road_class, period),
                        force_loop(plant, k_p=FORCE_LOOP_GAIN, period=period), name=name)
@@ -196,7 +198,7 @@ DESIGNS: dict[str, Callable[..., Design]] = {
     "lqg": _active("lqg"),
     "fpl": _active("fpl"),
 }
-"""Registry of design builders ``(vehicle, actuator, speed, road_class, ideal_force)``."""
+"""Registry of design builders ``(vehicle, actuator, speed, road_class, ideal_force, tire)``."""
 
 
 def design_names() -> list[str]:
@@ -212,6 +214,7 @@ def build_design(
     speed: float = 10.0,
     road_class: str = "C",
     ideal_force: bool = False,
+    tire: str = "linear",
 ) -> Design:
     """Build a named design for a vehicle (default: the paper's Table 4).
 
@@ -229,10 +232,15 @@ def build_design(
         ISO 8608 class the design is tuned for.
     ideal_force : bool
         Drive an ideal force actuator instead of the hydraulic cylinder.
+    tire : str
+        ``"linear"`` (the paper's tire, which also pulls) or ``"unilateral"``
+        (it leaves the road instead); the designs themselves are made on the
+        linear model either way.
     """
     if name not in DESIGNS:
         raise ControllerError(
             f"unknown controller {name!r}; valid controllers are: {', '.join(DESIGNS)}"
         )
     vehicle = VehicleParams.paper() if vehicle is None else vehicle
-    return DESIGNS[name](vehicle, actuator, speed, road_class, ideal_force)
+    check_tire(tire)
+    return DESIGNS[name](vehicle, actuator, speed, road_class, ideal_force, tire)

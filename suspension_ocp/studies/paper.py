@@ -162,11 +162,21 @@ def run_paper_study(
             for k in INDICATORS:
                 sweep[name][k].append(result.metrics[k])
 
+    unilateral = {}
+    for name in [n for n in ("passive", "fpl") if n in names]:
+        _say(progress, f"[study] {LABELS.get(name, name)} on bump with a unilateral tire ...")
+        design = build_design(name, speed=settings.speed, road_class=settings.road_class,
+                              tire="unilateral")
+        road = bump_road(speed=settings.speed, onset=settings.bump_onset,
+                         duration=settings.duration, dt=design.dt)
+        unilateral[name] = dict(simulate(design.plant, design.controller, road,
+                                         dt=design.dt).metrics)
+
     _write_table5(out, table, names)
     _write_sweep(out, settings, sweep, names)
     _write_figures(out, settings, roads, runs, sweep, names)
-    _write_metrics_json(out, settings, table, sweep, runs, fast)
-    _write_readme(out, settings, table, sweep, names, fast)
+    _write_metrics_json(out, settings, table, sweep, runs, fast, unilateral)
+    _write_readme(out, settings, table, sweep, names, fast, unilateral)
     _say(progress, f"[study] done in {time.perf_counter() - started:.1f} s; wrote {out}/")
     return {"table5": table, "sweep": sweep}
 
@@ -276,7 +286,7 @@ def _write_figures(out: Path, settings, roads, runs, sweep, names) -> None:
         save_figure(fig, out / "actuator_force_bump.png")
 
 
-def _write_metrics_json(out: Path, settings, table, sweep, runs, fast) -> None:
+def _write_metrics_json(out: Path, settings, table, sweep, runs, fast, unilateral) -> None:
     meta = {}
     for road_name, by_ctrl in runs.items():
         for name, res in by_ctrl.items():
@@ -291,12 +301,13 @@ def _write_metrics_json(out: Path, settings, table, sweep, runs, fast) -> None:
         "table5": table,
         "speed_sweep": sweep,
         "runs": meta,
+        "bump_unilateral_tire": unilateral,
     }
     (out / "metrics.json").write_text(json.dumps(payload, indent=1, sort_keys=True,
                                                  default=str), encoding="utf-8")
 
 
-def _write_readme(out: Path, settings, table, sweep, names, fast) -> None:
+def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral) -> None:
     c, b = table["iso-c"], table["bump"]
     lines = [
         "# Results: the paper's study reproduced with suspension_ocp",
@@ -316,6 +327,17 @@ def _write_readme(out: Path, settings, table, sweep, names, fast) -> None:
     ]
     lines += _findings(c, b, names)
     lines += _sweep_findings(settings, sweep, names)
+    for name, m in unilateral.items():
+        lin = table["bump"][name]
+        lines.append(
+            f"- With a unilateral tire (it cannot pull; `--tire unilateral`) the bump lifts "
+            f"the {LABELS.get(name, name)} wheel off {100 * m['tire_lift_off_fraction']:.2f} % "
+            "of the time (linear tire: load beyond static "
+            f"{100 * lin['tire_lift_off_fraction']:.2f} %); RMS accel "
+            f"{m['rms_body_accel']:.3g} vs {lin['rms_body_accel']:.3g} m/s^2, "
+            f"tire load {m['rms_dynamic_tire_load'] / 1e3:.3g} vs "
+            f"{lin['rms_dynamic_tire_load'] / 1e3:.3g} kN. Table 5 keeps the paper's linear tire."
+        )
     lines += ["", "## How the designs were made", "",
               "See `../docs/architecture.md`: LQR weights from a grid search with a margin "
               "floor (the paper's NSGA-II stand-in), LQG with the measured actuator force as "
