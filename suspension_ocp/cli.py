@@ -239,6 +239,24 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bound(args: argparse.Namespace) -> int:
+    from .road import road_from_name
+    from .studies.paper import LABELS, design_scores
+
+    road_name = "file" if args.road_file else args.road
+    road = road_from_name(road_name, speed=args.speed, duration=args.duration,
+                          dt=args.road_dt if road_name.startswith("iso-") else 1e-3,
+                          seed=args.seed, road_file=args.road_file)
+    bound, scores = design_scores(road, duration=min(args.duration, float(road.time[-1])))
+    print(f"optimal bound on {road_name} at {args.speed:g} m/s, {bound.time[-1] + 1e-3:g} s "
+          f"(IPOPT {bound.status}, {bound.solve_time:.1f} s); objective: mean of "
+          "mean(x^2)/RMS_passive^2 over accel, deflection, tire load")
+    print(f"  {'bound':<8} {bound.objective:.4f}")
+    for name, score in scores.items():
+        print(f"  {LABELS.get(name, name):<8} {score:.4f}  ({score / bound.objective:.2f} x bound)")
+    return 0
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from .export import build_shared_library, export_controller
     from .studies.designs import build_design
@@ -326,6 +344,16 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="number of points of the comfort / grip front to write")
     tun.add_argument("--out", default="results/tuning", help="folder for pareto.csv/png")
     tun.set_defaults(func=_cmd_tune)
+
+    bnd = sub.add_parser("bound", help="full-preview optimal bound on a road record, and "
+                                       "each design's distance from it")
+    bnd.add_argument("--road", default="iso-c", help="iso-a ... iso-h or bump")
+    bnd.add_argument("--road-file", default=None, help="CSV of distance [m], height [m]")
+    bnd.add_argument("--speed", type=float, default=10.0, help="vehicle speed [m/s]")
+    bnd.add_argument("--duration", type=float, default=10.0, help="record length [s]")
+    bnd.add_argument("--seed", type=int, default=0, help="random road seed")
+    bnd.add_argument("--road-dt", type=float, default=0.01, help="random road step [s]")
+    bnd.set_defaults(func=_cmd_bound)
 
     exp = sub.add_parser("export", help="write a controller step as self-contained C")
     exp.add_argument("--controller", default="fpl", choices=design_names())

@@ -160,3 +160,11 @@ def test_simulate_unilateral_tire(capsys, vehicle):
     code, out, _ = run(capsys, "simulate", "--road", "bump", "--duration", "3", "--json")
     # The linear tire pulls the wheel back instead, so it reports more lift-off-time load.
     assert json.loads(out)["tire_lift_off_fraction"] != data["tire_lift_off_fraction"]
+
+
+def test_bound_command_ranks_every_design_above_the_bound(capsys):
+    code, out, _ = run(capsys, "bound", "--road", "bump", "--duration", "2")
+    assert code == 0
+    lines = {ln.split()[0]: float(ln.split()[1]) for ln in out.splitlines()[1:]}
+    assert lines["PS"] == pytest.approx(1.0, abs=1e-5)
+    assert all(lines["bound"] < lines[k] for k in ("PS", "LQR", "LQG", "FPL"))

@@ -14,7 +14,8 @@ from suspension_ocp.studies.paper import PAPER_TABLE5, run_paper_study
 def test_study_writes_everything_and_is_reproducible(tmp_path):
     a = run_paper_study(tmp_path / "a", fast=True, progress=False)
     run_paper_study(tmp_path / "b", fast=True, progress=False)
-    for name in ("table5.csv", "table5.md", "speed_sweep.csv", "metrics.json", "README.md"):
+    for name in ("table5.csv", "table5.md", "speed_sweep.csv", "metrics.json", "README.md",
+                 "optimal_bound.md"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
     for fig in ("fig2_road_c", "fig3_bump", "fig8_speed_sweep", "fig9a_road_c", "fig9b_bump",
                 "fig10a_road_c", "fig10b_bump", "fig11a_road_c", "fig11b_bump"):

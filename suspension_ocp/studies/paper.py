@@ -30,7 +30,7 @@ from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
 from .designs import DESIGNS, build_design
 
-__all__ = ["StudySettings", "PAPER_TABLE5", "run_paper_study", "run_case"]
+__all__ = ["StudySettings", "PAPER_TABLE5", "run_paper_study", "run_case", "design_scores"]
 
 INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
 """The three indicators of Table 5."""
@@ -91,6 +91,26 @@ class StudySettings:
 def _say(progress: bool, text: str) -> None:
     if progress:
         print(text, file=sys.stderr, flush=True)
+
+
+def design_scores(road: Any, *, names: Iterable[str] = ("passive", "lqr", "lqg", "fpl"),
+                  duration: float | None = None) -> tuple[Any, dict[str, float]]:
+    """The optimal bound on ``road`` and each design's score on the same objective.
+
+    Designs run on the ideal-force car at 1 ms, the bound's actuator and period,
+    so no design can score below the bound (:mod:`~suspension_ocp.synthesis.bound`).
+    """
+    from ..models.quarter_car import quarter_car
+    from ..synthesis.bound import BOUND_SIGNALS, bound_objective, optimal_bound
+
+    bound = optimal_bound(quarter_car().linearize(), road, period=1e-3, duration=duration)
+    scores = {}
+    for name in names:
+        d = build_design(name, ideal_force=True)
+        res = simulate(d.plant, d.controller, road, dt=d.dt, duration=bound.time[-1] + 1e-3)
+        scores[name] = bound_objective(
+            {k: res.signal(k)[:bound.time.size] for k in BOUND_SIGNALS}, bound.normalisers)
+    return bound, scores
 
 
 def run_case(name: str, road_name: str, *, speed: float, settings: StudySettings) -> Any:
@@ -172,6 +192,12 @@ def run_paper_study(
         unilateral[name] = dict(simulate(design.plant, design.controller, road,
                                          dt=design.dt).metrics)
 
+    _say(progress, "[study] optimal bound (full preview, IPOPT) on both roads ...")
+    bounds = {}
+    for road_name in ("iso-c", "bump"):
+        bounds[road_name] = design_scores(roads[road_name], names=names)
+    _write_bound(out, bounds)
+
     _write_table5(out, table, names)
     _write_sweep(out, settings, sweep, names)
     _write_figures(out, settings, roads, runs, sweep, names)
@@ -242,6 +268,39 @@ def _write_table5(out: Path, table: dict, names: list[str]) -> None:
             lines.append(f"| {LABELS.get(name, name)} vs PS | " + " | ".join(cells) + " |")
         lines += [""]
     (out / "table5.md").write_text("\n".join(lines), encoding="utf-8")
+
+
+def _write_bound(out: Path, bounds: dict) -> None:
+    import matplotlib.pyplot as plt
+
+    lines = ["# The optimal bound: how far each design is from the best possible", "",
+             "Full-preview optimal control (CasADi Opti + IPOPT) on the ideal-force quarter "
+             "car, force held over 1 ms, |F| <= 86 kN, travel within 110 mm, tire on the road. "
+             "Objective: the mean over body acceleration, deflection and tire load of "
+             "mean(x^2) / RMS_passive^2 on the same record (passive = 1). The designs run on "
+             "the same ideal actuator here; no causal controller can score below the bound.",
+             "", "| road | bound | " + " | ".join(LABELS.get(n, n) for n in
+                                                  next(iter(bounds.values()))[1]) + " |",
+             "|---|---|" + "---|" * len(next(iter(bounds.values()))[1])]
+    for road_name, (bound, scores) in bounds.items():
+        lines.append(f"| {road_name} | {bound.objective:.4f} | "
+                     + " | ".join(f"{v:.4f}" for v in scores.values()) + " |")
+    lines += ["", "RMS of the optimal trajectory:", ""]
+    for road_name, (bound, _) in bounds.items():
+        r = bound.rms
+        lines.append(f"- {road_name}: accel {r['body_accel']:.4g} m/s^2, deflection "
+                     f"{r['suspension_deflection']:.4g} m, tire load "
+                     f"{r['dynamic_tire_load']:.4g} N, force {r['actuator_force']:.4g} N")
+    (out / "optimal_bound.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    fig, axes = plt.subplots(2, 1, figsize=(8, 4.4), sharex=False, layout="constrained")
+    for ax, (road_name, (bound, _)) in zip(axes, bounds.items()):
+        ax.plot(bound.time, bound.force / 1e3, lw=0.8)
+        ax.set_ylabel("optimal force [kN]")
+        ax.set_title(f"{road_name}: objective {bound.objective:.3f} (passive 1)",
+                     fontsize="medium")
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    save_figure(fig, out / "optimal_bound_force.png")
 
 
 def _write_sweep(out: Path, settings: StudySettings, sweep: dict, names: list[str]) -> None:
@@ -349,6 +408,8 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral) ->
               "- `speed_sweep.csv`, `fig8_speed_sweep.png`: Figure 8.",
               "- `fig2_road_c.png`, `fig3_bump.png`: Figures 2 and 3.",
               "- `fig9*`, `fig10*`, `fig11*`: Figures 9-11 (a: class C road, b: bump).",
+              "- `optimal_bound.md`, `optimal_bound_force.png`: the full-preview optimum and "
+              "each design's distance from it.",
               "- `metrics.json`: every metric, the settings and the run metadata."]
     (out / "README.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
