@@ -1,0 +1,150 @@
+"""Batches of runs over designs, speeds, seeds and payloads, on any executor.
+
+A :class:`Case` names everything a run needs (design, vehicle, road, seed...);
+:func:`run_batch` builds each design where the case runs, so cases cross process
+boundaries as plain data (no CasADi object is pickled) and any
+``concurrent.futures.Executor`` can run them: a ``ProcessPoolExecutor`` across
+cores, or a ``dask.distributed`` client's executor across machines.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Iterable, Sequence
+from concurrent.futures import Executor
+from typing import Any
+
+from ..exceptions import SimulationError
+from ..params import VehicleParams
+from ..road import road_from_name
+from ..sim.simulate import simulate
+from .designs import build_design
+
+__all__ = ["Case", "CaseResult", "run_case", "run_batch", "grid"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One simulation, as data.
+
+    Attributes
+    ----------
+    design : str
+        Name for :func:`~suspension_ocp.studies.designs.build_design`.
+    road : str
+        ``"iso-a"`` .. ``"iso-h"`` or ``"bump"``.
+    speed : float
+        Vehicle speed (m/s).
+    duration : float
+        Simulated time (s).
+    seed : int
+        Random road seed.
+    sprung_mass_factor : float
+        Payload: the sprung mass is ``factor * m_s`` of ``vehicle``; the design is
+        the nominal vehicle's (a fixed controller on a loaded vehicle).
+    vehicle : VehicleParams or None
+        Nominal vehicle (None: Table 4).
+    ideal_force : bool
+        Ideal force actuator instead of the hydraulic cylinder.
+    tire : str
+        ``"linear"`` or ``"unilateral"``.
+    road_dt : float
+        Step of the random road (s).
+    """
+
+    design: str
+    road: str = "iso-c"
+    speed: float = 10.0
+    duration: float = 10.0
+    seed: int = 0
+    sprung_mass_factor: float = 1.0
+    vehicle: VehicleParams | None = None
+    ideal_force: bool = False
+    tire: str = "linear"
+    road_dt: float = 0.01
+
+
+@dataclasses.dataclass(frozen=True)
+class CaseResult:
+    """A case and its metrics (see :data:`~suspension_ocp.metrics.METRIC_UNITS`)."""
+
+    case: Case
+    metrics: dict[str, Any]
+
+
+def run_case(case: Case) -> CaseResult:
+    """Build the case's design, generate its road and simulate it."""
+    nominal = case.vehicle or VehicleParams.paper()
+    if not case.sprung_mass_factor > 0:
+        raise SimulationError(
+            f"sprung_mass_factor must be > 0; got {case.sprung_mass_factor!r}")
+    loaded = dataclasses.replace(nominal, sprung_mass=nominal.sprung_mass
+                                 * case.sprung_mass_factor)
+    road_class = case.road[4:].upper() if case.road.startswith("iso-") else "C"
+    design = build_design(case.design, vehicle=nominal, speed=case.speed,
+                          road_class=road_class, ideal_force=case.ideal_force, tire=case.tire)
+    plant = design.plant
+    if case.sprung_mass_factor != 1.0:
+        # The loaded vehicle under the nominal controller: rebuild the plant only.
+        plant = build_design(case.design, vehicle=loaded, speed=case.speed,
+                             road_class=road_class, ideal_force=case.ideal_force,
+                             tire=case.tire).plant
+    dt_road = case.road_dt if case.road.startswith("iso-") else design.dt
+    road = road_from_name(case.road, speed=case.speed, duration=case.duration, dt=dt_road,
+                          seed=case.seed)
+    result = simulate(plant, design.controller, road, dt=design.dt)
+    return CaseResult(case, dict(result.metrics))
+
+
+def run_batch(
+    cases: Sequence[Case], *, executor: Executor | None = None, progress: bool = True
+) -> list[CaseResult]:
+    """Run cases, in order, serially or on ``executor``; results keep the case order.
+
+    Parameters
+    ----------
+    cases : sequence of Case
+    executor : concurrent.futures.Executor, optional
+        E.g. ``ProcessPoolExecutor(max_workers=2)``; None runs in this process.
+    progress : bool
+        One line per finished case on stderr.
+    """
+    cases = list(cases)
+    if executor is None:
+        out = []
+        for i, case in enumerate(cases):
+            out.append(run_case(case))
+            _report(progress, i + 1, len(cases), case)
+        return out
+    futures = [executor.submit(run_case, case) for case in cases]
+    out = []
+    for i, (case, fut) in enumerate(zip(cases, futures)):
+        out.append(fut.result())
+        _report(progress, i + 1, len(cases), case)
+    return out
+
+
+def grid(**axes: Iterable[Any]) -> list[Case]:
+    """Every combination of the given :class:`Case` fields, e.g. ``grid(design=[...], seed=[...])``.
+
+    Unknown field names raise :class:`~suspension_ocp.exceptions.SimulationError`.
+    """
+    names = {f.name for f in dataclasses.fields(Case)}
+    unknown = sorted(set(axes) - names)
+    if unknown:
+        raise SimulationError(f"unknown Case field(s) {', '.join(unknown)}; valid fields are: "
+                              f"{', '.join(sorted(names))}")
+    combos: list[dict[str, Any]] = [{}]
+    for key, values in axes.items():
+        combos = [{**c, key: v} for c in combos for v in values]
+    if any("design" not in c for c in combos):
+        raise SimulationError("grid needs design=[...] (a design name for every case)")
+    return [Case(**c) for c in combos]
+
+
+def _report(progress: bool, done: int, total: int, case: Case) -> None:
+    if progress:
+        print(f"[batch {done}/{total}] {case.design} on {case.road} at {case.speed:g} m/s, "
+              f"seed {case.seed}, m_s x{case.sprung_mass_factor:g}", file=sys.stderr,
+              flush=True)

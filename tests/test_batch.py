@@ -1,0 +1,50 @@
+"""Batches: same numbers serially, on threads and on processes; payload and seeds."""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+import pytest
+
+from suspension_ocp.exceptions import SimulationError
+from suspension_ocp.road import iso8608_road
+from suspension_ocp.sim.simulate import simulate
+from suspension_ocp.studies.batch import Case, grid, run_batch
+from suspension_ocp.studies.designs import build_design
+
+CASES = grid(design=["passive", "lqr"], seed=[0, 1], duration=[2.0], ideal_force=[True])
+
+
+def test_serial_run_equals_a_direct_simulation():
+    res = run_batch(CASES[:1], progress=False)[0]
+    d = build_design("passive", ideal_force=True)
+    road = iso8608_road("C", speed=10.0, duration=2.0, dt=0.01, seed=0)
+    direct = simulate(d.plant, d.controller, road, dt=d.dt).metrics
+    assert res.metrics == direct
+
+
+@pytest.mark.parametrize("pool", [ThreadPoolExecutor, ProcessPoolExecutor])
+def test_executors_give_the_serial_numbers_in_case_order(pool):
+    serial = run_batch(CASES, progress=False)
+    with pool(max_workers=2) as ex:
+        parallel = run_batch(CASES, executor=ex, progress=False)
+    assert [r.case for r in parallel] == CASES
+    assert [r.metrics for r in parallel] == [r.metrics for r in serial]
+
+
+def test_payload_changes_the_plant_not_the_controller():
+    light, nominal, heavy = run_batch(
+        grid(design=["passive"], sprung_mass_factor=[0.7, 1.0, 1.3], road=["bump"],
+             duration=[3.0], ideal_force=[True]), progress=False)
+    # A heavier body on the same springs accelerates less over the same bump.
+    assert light.metrics["peak_body_accel"] > nominal.metrics["peak_body_accel"] \
+        > heavy.metrics["peak_body_accel"]
+
+
+def test_grid_rejects_unknown_fields_and_missing_design():
+    with pytest.raises(SimulationError, match="valid fields are"):
+        grid(design=["lqr"], payload=[1.0])
+    with pytest.raises(SimulationError, match="design"):
+        grid(seed=[0])
+    assert len(grid(design=["lqr", "fpl"], seed=range(3))) == 6
+    assert Case("lqr").speed == 10.0
