@@ -105,7 +105,11 @@ class LinearSystem:
 
     def to_control(self) -> Any:
         """python-control ``StateSpace`` with inputs ``[u, w]`` and named signals."""
-        import control
+        try:
+            import control
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ImportError("to_control() needs python-control: pip install control, or "
+                              "install suspension_ocp with its 'test' extra") from exc
 
         return control.ss(
             self.A,
