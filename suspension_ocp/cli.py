@@ -35,6 +35,8 @@ def _actuator(args: argparse.Namespace):
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from .road import road_from_name
     from .sim.simulate import simulate
     from .studies.designs import build_design
@@ -48,8 +50,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     road_dt = args.road_dt if road_name.startswith("iso-") else design.dt
     road = road_from_name(road_name, speed=args.speed, duration=args.duration,
                           dt=road_dt, seed=args.seed, road_file=args.road_file)
+    noise = _parse_noise(args.sensor_noise)
     result = simulate(design.plant, design.controller, road, dt=design.dt,
-                      duration=min(args.duration, float(road.time[-1])))
+                      duration=min(args.duration, float(road.time[-1])), sensor_noise=noise,
+                      rng=np.random.default_rng(args.noise_seed) if noise else None)
     settings = {
         "controller": args.controller,
         "road": road_name if not args.road_file else f"file:{args.road_file}",
@@ -60,6 +64,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "road_dt": road_dt,
         "ideal_force": args.ideal_force,
         "tire": args.tire,
+        "sensor_noise": noise,
+        "noise_seed": args.noise_seed if noise else None,
         "vehicle": args.vehicle or "paper (Table 4)",
     }
     if args.plot:
@@ -79,6 +85,24 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             text = str(value) if isinstance(value, bool) else f"{value:.6g}"
             print(f"  {key:<30} {text:>14} {unit}")
     return 0
+
+
+def _parse_noise(spec: str | None) -> dict[str, float]:
+    """``"body_accel=0.05,suspension_deflection=1e-4"`` -> dict (std in output units)."""
+    if not spec:
+        return {}
+    out = {}
+    for item in spec.split(","):
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise SuspensionOCPError(
+                f"--sensor-noise takes name=std pairs separated by commas, e.g. "
+                f"body_accel=0.05,suspension_deflection=1e-4; got {item!r}")
+    return out
 
 
 def _road_class(road_name: str) -> str:
@@ -295,6 +319,10 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="step of the random road [s] (the paper's 0.01 s; interpolated)")
     sim.add_argument("--ideal-force", action="store_true",
                      help="drive an ideal force actuator instead of the hydraulic cylinder")
+    sim.add_argument("--sensor-noise", default=None,
+                     help="white measurement noise, name=std pairs in output units, e.g. "
+                          "body_accel=0.05,suspension_deflection=1e-4")
+    sim.add_argument("--noise-seed", type=int, default=0, help="seed of the sensor noise")
     sim.add_argument("--tire", default="linear", choices=("linear", "unilateral"),
                      help="linear (the paper's: the tire also pulls) or unilateral "
                           "(the wheel leaves the road)")

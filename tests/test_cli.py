@@ -168,3 +168,15 @@ def test_bound_command_ranks_every_design_above_the_bound(capsys):
     lines = {ln.split()[0]: float(ln.split()[1]) for ln in out.splitlines()[1:]}
     assert lines["PS"] == pytest.approx(1.0, abs=1e-5)
     assert all(lines["bound"] < lines[k] for k in ("PS", "LQR", "LQG", "FPL"))
+
+
+def test_simulate_with_sensor_noise(capsys):
+    args = ["simulate", "--controller", "lqg", "--ideal-force", "--duration", "2", "--json"]
+    clean = json.loads(run(capsys, *args)[1])
+    noisy = json.loads(run(capsys, *args, "--sensor-noise",
+                           "body_accel=0.5,suspension_deflection=1e-3")[1])
+    assert noisy["settings"]["sensor_noise"] == {"body_accel": 0.5,
+                                                 "suspension_deflection": 1e-3}
+    assert noisy["rms_body_accel"] != clean["rms_body_accel"]
+    code, _, err = run(capsys, *args, "--sensor-noise", "body_accel:0.5")
+    assert code == 2 and "name=std" in err

@@ -183,7 +183,8 @@ def test_rollout_function_is_one_differentiable_graph(plant):
     z = 0.01 * np.sin(2 * np.pi * 2.0 * t)
     Z = np.vstack([z, 0.01 * 2 * np.pi * 2.0 * np.cos(2 * np.pi * 2.0 * t)])
     x0 = ca.MX.sym("x0", 4)
-    _, _, _, Y, _, _ = fun(x0, ca.DM(0, 1), ca.DM([0.0]), Z, ca.DM(0, n))
+    _, _, _, Y, _, _ = fun(x0, ca.DM(0, 1), ca.DM([0.0]), Z, ca.DM(0, n),
+                           ca.DM.zeros(len(plant.output_names), n))
     cost = ca.sumsqr(Y[plant.output_index("suspension_deflection"), :])
     grad = ca.Function("g", [x0], [cost, ca.gradient(cost, x0)])
     base = np.array([1e-3, -2e-4, 0.01, -0.02])

@@ -20,6 +20,7 @@ import functools
 import math
 import time as _time
 from collections import OrderedDict
+from collections.abc import Mapping
 from typing import Any
 
 import casadi as ca
@@ -72,8 +73,9 @@ def closed_loop_step(
 ) -> ca.Function:
     """The closed loop over one controller period, as one CasADi Function.
 
-    Inputs ``(xp, xc, u_prev, Z, r)`` with ``Z`` of shape (2, n_sub) (road
-    height at each plant step start and road velocity over it); outputs
+    Inputs ``(xp, xc, u_prev, Z, r, noise)`` with ``Z`` of shape (2, n_sub)
+    (road height at each plant step start and road velocity over it) and
+    ``noise`` (n_y) added to the measurement the controller reads; outputs
     ``(xp_next, xc_next, u, Y, X, aux)`` with ``Y``, ``X`` of shape
     (n, n_sub): outputs and states at each plant step start. With
     ``compile=True`` the Function is generated as C and compiled by the
@@ -85,7 +87,8 @@ def closed_loop_step(
     u_prev = ca.SX.sym("u_prev", plant.n_inputs)
     Z = ca.SX.sym("Z", 2, n_sub)
     r = ca.SX.sym("r", len(controller.reference_names))
-    y_meas = plant.outputs(xp, u_prev, Z[:, 0])
+    noise = ca.SX.sym("noise", len(plant.output_names))
+    y_meas = plant.outputs(xp, u_prev, Z[:, 0]) + noise
     xc_next, u, aux = controller.step(xc, y_meas, r)
     x = xp
     ys, xs = [], []
@@ -95,9 +98,9 @@ def closed_loop_step(
         x = step(x, u, Z[:, j])
     args = (
         "closed_loop_step",
-        [xp, xc, u_prev, Z, r],
+        [xp, xc, u_prev, Z, r, noise],
         [x, xc_next, u, ca.horzcat(*ys), ca.horzcat(*xs), aux],
-        ["xp", "xc", "u_prev", "Z", "r"],
+        ["xp", "xc", "u_prev", "Z", "r", "noise"],
         ["xp_next", "xc_next", "u", "Y", "X", "aux"],
     )
     if not compile:
@@ -125,7 +128,7 @@ def rollout_function(
 ) -> ca.Function:
     """The closed loop over ``n_periods`` controller periods as one CasADi graph.
 
-    ``(xp0, xc0, u_prev0, Z, R) -> (XP, XC, U, Y, X, AUX)`` built with
+    ``(xp0, xc0, u_prev0, Z, R, NOISE) -> (XP, XC, U, Y, X, AUX)`` built with
     ``mapaccum`` over :func:`closed_loop_step`; differentiable with respect to
     every input. Building it costs time linear in ``n_periods`` (about 40 us
     each), so :func:`simulate` evaluates a block of :data:`BLOCK_PERIODS`
@@ -155,6 +158,22 @@ def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_period
 
 _check_number = functools.partial(check_number, error=SimulationError)
 
+
+def _noise_matrix(plant: Plant, sensor_noise: Mapping[str, float] | None,
+                  rng: np.random.Generator | None, n_periods: int) -> np.ndarray:
+    """(n_y, n_periods) measurement noise: zero, or white with the given std per output."""
+    out = np.zeros((len(plant.output_names), n_periods))
+    if not sensor_noise:
+        return out
+    if not isinstance(rng, np.random.Generator):
+        raise SimulationError("sensor_noise needs rng=numpy.random.default_rng(seed), so the "
+                              f"run can be repeated; got rng={rng!r}")
+    for name, std in sensor_noise.items():
+        i = plant.output_index(name)
+        out[i] = rng.standard_normal(n_periods) * _check_number(
+            f"sensor_noise[{name!r}]", std, "(output units)", minimum=0.0, strict=False)
+    return out
+
 def simulate(
     plant: Plant,
     controller: Controller,
@@ -164,6 +183,8 @@ def simulate(
     duration: float | None = None,
     x0: Any = None,
     reference: Any = None,
+    sensor_noise: Mapping[str, float] | None = None,
+    rng: np.random.Generator | None = None,
     compile: bool = False,
 ) -> SimulationResult:
     """Simulate ``controller`` on ``plant`` over ``road``.
@@ -187,6 +208,13 @@ def simulate(
     reference : array_like, optional
         Controller reference, constant (n_r,) or per controller sample
         (n_ctrl, n_r); default zero.
+    sensor_noise : mapping, optional
+        Standard deviation of white measurement noise per plant output, in that
+        output's unit, e.g. ``{"body_accel": 0.05, "suspension_deflection": 1e-4}``;
+        drawn once per controller sample and added to what the controller reads
+        (the plant and the logged outputs stay noiseless).
+    rng : numpy.random.Generator, optional
+        Source of the noise; required with ``sensor_noise``.
     compile : bool
         Compile the closed-loop step to C first (CasADi JIT; needs a C
         compiler). Costs a few seconds once per plant/controller pair and
@@ -259,13 +287,15 @@ def simulate(
     if pad:
         Z = np.hstack([Z, np.vstack([np.full(pad * n_sub, z[-1]), np.zeros(pad * n_sub)])])
         R = np.hstack([R, np.repeat(R[:, -1:], pad, axis=1)])
+    noise = _noise_matrix(plant, sensor_noise, rng, n_blocks * block)
     fun = _block(plant, controller, dt, n_sub, block, bool(compile))
     xp, xc, up = xp0, controller.x0, plant.u_eq
     chunks: list[tuple[np.ndarray, ...]] = []
     t0 = _time.perf_counter()
     for b in range(n_blocks):
         cols = slice(b * block * n_sub, (b + 1) * block * n_sub)
-        XP, XC, U, Y, X, AUX = fun(xp, xc, up, Z[:, cols], R[:, b * block:(b + 1) * block])
+        periods = slice(b * block, (b + 1) * block)
+        XP, XC, U, Y, X, AUX = fun(xp, xc, up, Z[:, cols], R[:, periods], noise[:, periods])
         X = np.array(X)
         chunks.append((np.array(U), np.array(Y), X, np.array(AUX)))
         if not np.all(np.isfinite(X)):
@@ -322,6 +352,7 @@ def simulate(
         "static_wheel_load_N": vehicle.static_wheel_load,
         "wall_time_s": wall,
         "compiled": bool(compile),
+        "sensor_noise": dict(sensor_noise or {}),
     }
     return SimulationResult(
         time=time, states=X, outputs=Y, commands=U, aux=A, road_height=z[:-1],
