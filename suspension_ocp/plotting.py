@@ -13,6 +13,8 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .labels import is_force_demand
+
 __all__ = [
     "plot_pareto",
     "plot_time_series",
@@ -162,7 +164,7 @@ def save_figure(fig: Any, path: str | Path, *, dpi: int = 120) -> Path:
 def _force_demand_label(result: Any) -> str:
     from .exceptions import SimulationError
 
-    names = [n for n in result.aux_names if n.split(" [")[0].endswith("force_demand")]
+    names = [n for n in result.aux_names if is_force_demand(n)]
     if not names:
         raise SimulationError(
             "result has no force-demand aux signal ('<block>.force_demand [N]'); pass the "

@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError
+from ..labels import plain_labels
 from ..models.plant import Plant
 from .base import Controller, make_controller
 
@@ -85,7 +86,7 @@ def fpl(
         raise ControllerError("the position block must take one reference, the setpoint z_sd")
     if not (np.isfinite(force_limit) and force_limit > 0):
         raise ControllerError(f"force_limit must be a finite force > 0 N; got {force_limit!r}")
-    aux_pos = [a.split(" [")[0] for a in position.aux_names]
+    aux_pos = list(plain_labels(position.aux_names))
     try:
         i_gains = [aux_pos.index(k) for k in ("Kp", "Ki", "Kd")]
         i_sat = aux_pos.index("saturated")

@@ -45,6 +45,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError, ParameterError
+from ..labels import strip_unit
 from ..models.plant import Plant
 from ..params import ParamsBase, quantity
 from .base import Controller, check_period, make_controller
@@ -329,7 +330,7 @@ def fuzzy_pid_controller(
             f"measured must be a displacement output in m (the gains are in N/m); got "
             f"{label!r}. Choose e.g. 'body_displacement'."
         )
-    base = label.split(" [")[0]
+    base = strip_unit(label)
     rbs = _rule_bases(rule_bases)
     engine = mamdani_function(rbs, n_output_points=n_output_points, name="fuzzy_pid_rules")
     xc = ca.SX.sym("xc", len(FUZZY_PID_STATES))

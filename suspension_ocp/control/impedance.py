@@ -30,10 +30,10 @@ from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
-from scipy.signal import cont2discrete
 
 from ..exceptions import ControllerError, ParameterError
-from ..models.linear import _strip_unit
+from ..labels import strip_unit
+from ..models.linear import LinearSystem
 from ..models.plant import Plant
 from ..params import GRAVITY, ParamsBase, VehicleParams, quantity
 from ..validation import check_number
@@ -157,7 +157,7 @@ def impedance_filter(params: ImpedanceParams, *, period: float) -> ca.Function:
 
     State ``x = [z_sd (m), dz_sd (m/s)]``; continuous model
     ``dx = [[0, 1], [-k_d/m_d, -c_d/m_d]] x + [0, 1/m_d] F_dl``. With ``F_dl``
-    held over the period (scipy ``cont2discrete``, ``"zoh"``)::
+    held over the period (:meth:`LinearSystem.discretize`, ``"zoh"``)::
 
         x_{k+1} = Ad x_k + Bd F_dl,k,    z_sd,k = x_k[0]
 
@@ -216,7 +216,7 @@ def impedance_controller(
     try:
         i = plant.output_index(input)
     except ValueError:
-        valid = ", ".join(_strip_unit(s) for s in plant.output_names)
+        valid = ", ".join(strip_unit(s) for s in plant.output_names)
         raise ControllerError(
             f"input: plant {plant.name!r} has no output {input!r}; valid outputs are: {valid}"
         ) from None
@@ -341,10 +341,14 @@ def passive_body_mode_hz(vehicle: VehicleParams | None = None) -> float:
 
 
 def _discretise(params: ImpedanceParams, period: float) -> tuple[np.ndarray, np.ndarray]:
-    A = np.array([[0.0, 1.0], [-params.k_d / params.m_d, -params.c_d / params.m_d]])
-    B = np.array([[0.0], [1.0 / params.m_d]])
-    Ad, Bd, *_ = cont2discrete((A, B, np.eye(2), np.zeros((2, 1))), period, method="zoh")
-    return np.asarray(Ad), np.asarray(Bd)
+    model = LinearSystem(
+        A=[[0.0, 1.0], [-params.k_d / params.m_d, -params.c_d / params.m_d]],
+        B=[[0.0], [1.0 / params.m_d]], E=np.zeros((2, 0)), C=np.eye(2), D=np.zeros((2, 1)),
+        F=np.zeros((2, 0)), state_names=("z_sd [m]", "dz_sd [m/s]"),
+        input_names=("F_dl [N]",), disturbance_names=(), output_names=("z_sd [m]",
+                                                                        "dz_sd [m/s]"),
+    ).discretize(period)
+    return np.array(model.A), np.array(model.B)
 
 
 def _check_params(params: Any) -> None:

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError
-from ..models.linear import _strip_unit
+from ..labels import strip_unit
 from ..models.plant import Plant
 from ..synthesis.kalman import DiscreteKalmanResult
 from ..synthesis.lqr import LQRResult
@@ -176,15 +176,15 @@ def lqg(
             f"period must equal the Kalman design period {kalman_result.period} s; got "
             f"{period} s; redesign with discrete_kalman(period={period})"
         )
-    kx = tuple(_strip_unit(s) for s in kalman_result.state_names)
-    lx = tuple(_strip_unit(s) for s in lqr_result.state_names)
+    kx = tuple(strip_unit(s) for s in kalman_result.state_names)
+    lx = tuple(strip_unit(s) for s in lqr_result.state_names)
     if lx and kx != lx:
         raise ControllerError(
             f"lqr_result states {list(lx)} differ from kalman_result states {list(kx)}; "
             "design both on the same LinearSystem"
         )
-    design = tuple(_strip_unit(s) for s in kalman_result.sensors)
-    if sensors is not None and tuple(_strip_unit(s) for s in sensors) != design:
+    design = tuple(strip_unit(s) for s in kalman_result.sensors)
+    if sensors is not None and tuple(strip_unit(s) for s in sensors) != design:
         raise ControllerError(
             f"sensors {list(sensors)} differ from the Kalman design sensors {list(design)}; "
             "pass the same sensors to discrete_kalman()"
@@ -241,8 +241,8 @@ def lqg(
 
 def _gain(K: Any, state_outputs: Sequence[str]) -> np.ndarray:
     if isinstance(K, LQRResult):
-        names = tuple(_strip_unit(s) for s in K.state_names)
-        wanted = tuple(_strip_unit(s) for s in state_outputs)
+        names = tuple(strip_unit(s) for s in K.state_names)
+        wanted = tuple(strip_unit(s) for s in state_outputs)
         if names and names != wanted:
             raise ControllerError(
                 f"the LQR gain is for states {list(names)} but state_outputs are "
@@ -262,7 +262,7 @@ def _output_index(plant: Plant, name: str, arg: str) -> int:
     try:
         return plant.output_index(name)
     except ValueError:
-        valid = ", ".join(_strip_unit(s) for s in plant.output_names)
+        valid = ", ".join(strip_unit(s) for s in plant.output_names)
         raise ControllerError(
             f"{arg}: plant {plant.name!r} has no output {name!r}; valid outputs are: {valid}"
         ) from None

@@ -1,13 +1,19 @@
-"""A small linear time-invariant model with named signals.
+"""A small linear time-invariant model with named signals, continuous or discrete.
 
 ``LinearSystem`` is what every linearisation returns and what the synthesis
-functions take::
+functions take. In continuous time (``period=None``)::
 
     dx/dt = A x + B u + E w
         y = C x + D u + F w
 
-with ``u`` the control input(s) and ``w`` the disturbance(s) (the road).
-It converts to a python-control ``StateSpace`` and back.
+and in discrete time, sampled every ``period`` seconds::
+
+    x[k+1] = A x[k] + B u[k] + E w[k]
+      y[k] = C x[k] + D u[k] + F w[k]
+
+with ``u`` the control input(s) and ``w`` the disturbance(s) (the road, or a
+controller's reference). :meth:`LinearSystem.discretize` is the package's one
+discretisation; the system converts to a python-control ``StateSpace`` and back.
 """
 
 from __future__ import annotations
@@ -17,10 +23,16 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
 from ..exceptions import SuspensionOCPError
+from ..labels import label_index, plain_labels
+from ..validation import check_number
 
-__all__ = ["LinearSystem"]
+__all__ = ["LinearSystem", "DISCRETIZATION_METHODS"]
+
+DISCRETIZATION_METHODS = ("zoh",)
+"""Methods of :meth:`LinearSystem.discretize`: ``"zoh"``, inputs held over the period."""
 
 
 def _as_matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
@@ -38,7 +50,7 @@ def _as_matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True)
 class LinearSystem:
-    """Continuous-time LTI system with control input, disturbance and named signals.
+    """LTI system with control input, disturbance and named signals.
 
     Attributes
     ----------
@@ -47,6 +59,9 @@ class LinearSystem:
         disturbance-feedthrough matrices.
     state_names, input_names, disturbance_names, output_names : tuple of str
         Labels, with units in brackets, e.g. ``"z_s - z_u [m]"``.
+    period : float or None
+        Sampling period (s) of a discrete-time system; ``None`` (default) for
+        continuous time.
     """
 
     A: np.ndarray
@@ -59,6 +74,7 @@ class LinearSystem:
     input_names: tuple[str, ...]
     disturbance_names: tuple[str, ...]
     output_names: tuple[str, ...]
+    period: float | None = None
 
     def __post_init__(self) -> None:
         nx, nu = len(self.state_names), len(self.input_names)
@@ -74,6 +90,14 @@ class LinearSystem:
             object.__setattr__(self, name, _as_matrix(name, getattr(self, name), shape))
         for name in ("state_names", "input_names", "disturbance_names", "output_names"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
+        if self.period is not None:
+            object.__setattr__(self, "period", check_number(
+                "period", self.period, "s", error=SuspensionOCPError))
+
+    @property
+    def is_discrete(self) -> bool:
+        """True for a discrete-time system (``period`` set)."""
+        return self.period is not None
 
     @property
     def n_states(self) -> int:
@@ -81,19 +105,113 @@ class LinearSystem:
         return len(self.state_names)
 
     def poles(self) -> np.ndarray:
-        """Eigenvalues of A (1/s), sorted by imaginary then real part."""
+        """Eigenvalues of A (1/s; z when discrete), sorted by real then imaginary part."""
         return np.sort_complex(np.linalg.eigvals(self.A))
 
+    def is_stable(self) -> bool:
+        """True if every pole is in the open left half plane (continuous) or unit disc."""
+        poles = np.linalg.eigvals(self.A)
+        if poles.size == 0:
+            return True
+        if self.is_discrete:
+            return bool(np.all(np.abs(poles) < 1.0))
+        return bool(np.all(poles.real < 0.0))
+
     def output_index(self, name: str) -> int:
-        """Index of an output by its name, or by its name without the unit."""
-        return _index(self.output_names, name, "output")
+        """Index of an output by its name, or by its name without the unit.
+
+        Parameters
+        ----------
+        name : str
+            Output label, with or without its unit.
+        """
+        return label_index(self.output_names, name, "output")
 
     def state_index(self, name: str) -> int:
-        """Index of a state by its name, or by its name without the unit."""
-        return _index(self.state_names, name, "state")
+        """Index of a state by its name, or by its name without the unit.
+
+        Parameters
+        ----------
+        name : str
+            State label, with or without its unit.
+        """
+        return label_index(self.state_names, name, "state")
+
+    def input_index(self, name: str) -> int:
+        """Index of a control input by its name, or by its name without the unit.
+
+        Parameters
+        ----------
+        name : str
+            Input label, with or without its unit.
+        """
+        return label_index(self.input_names, name, "input")
+
+    def disturbance_index(self, name: str) -> int:
+        """Index of a disturbance by its name, or by its name without the unit.
+
+        Parameters
+        ----------
+        name : str
+            Disturbance label, e.g. ``"road_velocity"``.
+        """
+        return label_index(self.disturbance_names, name, "disturbance")
+
+    def discretize(self, period: float, method: str = "zoh") -> LinearSystem:
+        """The system sampled every ``period`` seconds: the package's one discretisation.
+
+        With ``method="zoh"`` both the control input and the disturbance are held
+        over each period (zero-order hold), so that with ``M = [[A, B, E], [0, 0, 0]]``
+        and ``e^{M T} = [[Ad, Bd, Ed], [0, I, 0], [0, 0, I]]``::
+
+            x[k+1] = Ad x[k] + Bd u[k] + Ed w[k]
+
+        is exact for piecewise-constant ``u`` and ``w``. ``C``, ``D``, ``F`` are
+        unchanged (the outputs are sampled).
+
+        Parameters
+        ----------
+        period : float
+            Sampling period T (s), > 0.
+        method : str
+            ``"zoh"`` (:data:`DISCRETIZATION_METHODS`).
+
+        Returns
+        -------
+        LinearSystem
+            Discrete-time, ``period=T``.
+
+        Raises
+        ------
+        SuspensionOCPError
+            If the system is already discrete, or for a bad period or method.
+        """
+        if self.is_discrete:
+            raise SuspensionOCPError(
+                f"the system is already discrete (period {self.period} s); discretize a "
+                "continuous-time system"
+            )
+        T = check_number("period", period, "s", error=SuspensionOCPError)
+        if method not in DISCRETIZATION_METHODS:
+            raise SuspensionOCPError(
+                f"method must be one of {', '.join(DISCRETIZATION_METHODS)}; got {method!r}"
+            )
+        n, m, q = self.n_states, self.B.shape[1], self.E.shape[1]
+        M = np.zeros((n + m + q, n + m + q))
+        M[:n, :n], M[:n, n:n + m], M[:n, n + m:] = self.A, self.B, self.E
+        Phi = scipy.linalg.expm(M * T)
+        return dataclasses.replace(
+            self, A=Phi[:n, :n], B=Phi[:n, n:n + m], E=Phi[:n, n + m:], period=T
+        )
 
     def select_outputs(self, names: Sequence[str]) -> LinearSystem:
-        """The same system with only the named outputs, in the given order."""
+        """The same system with only the named outputs, in the given order.
+
+        Parameters
+        ----------
+        names : sequence of str
+            Output labels, with or without units.
+        """
         idx = [self.output_index(n) for n in names]
         return dataclasses.replace(
             self,
@@ -116,15 +234,31 @@ class LinearSystem:
             np.hstack([self.B, self.E]),
             self.C,
             np.hstack([self.D, self.F]),
-            states=list(_plain(self.state_names)),
-            inputs=list(_plain(self.input_names + self.disturbance_names)),
-            outputs=list(_plain(self.output_names)),
+            *(() if self.period is None else (self.period,)),
+            states=list(plain_labels(self.state_names)),
+            inputs=list(plain_labels(self.input_names + self.disturbance_names)),
+            outputs=list(plain_labels(self.output_names)),
         )
 
     @classmethod
     def from_control(cls, sys: Any, *, n_inputs: int) -> LinearSystem:
-        """Build from a python-control ``StateSpace`` whose first ``n_inputs`` are u."""
+        """Build from a python-control ``StateSpace`` whose first ``n_inputs`` are u.
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            Continuous (``dt = 0``) or discrete (``dt > 0``) state-space system.
+        n_inputs : int
+            How many of its first inputs are control inputs; the rest are
+            disturbances.
+
+        Returns
+        -------
+        LinearSystem
+        """
         B, D = np.asarray(sys.B), np.asarray(sys.D)
+        dt = getattr(sys, "dt", 0)
+        period = None if dt in (0, None, False) or dt is True else float(dt)
         return cls(
             A=sys.A,
             B=B[:, :n_inputs],
@@ -136,21 +270,5 @@ class LinearSystem:
             input_names=tuple(sys.input_labels[:n_inputs]),
             disturbance_names=tuple(sys.input_labels[n_inputs:]),
             output_names=tuple(sys.output_labels),
+            period=period,
         )
-
-
-def _strip_unit(label: str) -> str:
-    return label.split(" [")[0].strip()
-
-
-def _plain(labels: Sequence[str]) -> tuple[str, ...]:
-    return tuple(_strip_unit(s) for s in labels)
-
-
-def _index(labels: Sequence[str], name: str, kind: str) -> int:
-    for i, label in enumerate(labels):
-        if name == label or name == _strip_unit(label):
-            return i
-    raise SuspensionOCPError(
-        f"unknown {kind} {name!r}; valid {kind}s are: {', '.join(_plain(labels))}"
-    )

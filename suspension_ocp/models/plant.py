@@ -20,11 +20,12 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import SuspensionOCPError
-from .linear import LinearSystem, _index
+from ..labels import ROAD_HEIGHT, ROAD_VELOCITY, label_index, strip_unit
+from .linear import LinearSystem
 
 __all__ = ["Plant", "ROAD_SIGNALS"]
 
-ROAD_SIGNALS = ("road_height [m]", "road_velocity [m/s]")
+ROAD_SIGNALS = (ROAD_HEIGHT, ROAD_VELOCITY)
 """Disturbance labels shared by every plant: z_r and dz_r."""
 
 
@@ -93,11 +94,11 @@ class Plant:
 
     def output_index(self, name: str) -> int:
         """Index of an output by label, with or without its unit."""
-        return _index(self.output_names, name, "output")
+        return label_index(self.output_names, name, "output")
 
     def state_index(self, name: str) -> int:
         """Index of a state by label, with or without its unit."""
-        return _index(self.state_names, name, "state")
+        return label_index(self.state_names, name, "state")
 
     def linearize(
         self,
@@ -135,4 +136,4 @@ class Plant:
         """Outputs at one point as ``{label_without_unit: value}``."""
         w = np.zeros(len(self.disturbance_names)) if w is None else w
         y = np.array(self.outputs(x, u, w)).ravel()
-        return {n.split(" [")[0]: float(v) for n, v in zip(self.output_names, y)}
+        return {strip_unit(n): float(v) for n, v in zip(self.output_names, y)}

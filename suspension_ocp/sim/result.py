@@ -11,13 +11,10 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import SimulationError
+from ..labels import is_saturation_flag, plain_labels, strip_unit
 from ..metrics import suspension_metrics
 
 __all__ = ["SimulationResult"]
-
-
-def _strip(label: str) -> str:
-    return label.split(" [")[0].strip()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,14 +77,14 @@ class SimulationResult:
 
     def signal(self, name: str) -> np.ndarray:
         """One signal by label (with or without unit): outputs, states, commands, aux, road."""
-        if _strip(name) == "road_height":
+        if strip_unit(name) == "road_height":
             return self.road_height
         for _, names, data in self._groups():
             for i, label in enumerate(names):
-                if name == label or name == _strip(label):
+                if name == label or name == strip_unit(label):
                     return data[:, i]
         raise SimulationError(
-            f"unknown signal {name!r}; available: {', '.join(_strip(s) for s in self.labels)}"
+            f"unknown signal {name!r}; available: {', '.join(plain_labels(self.labels))}"
         )
 
     def has_signal(self, name: str) -> bool:
@@ -127,8 +124,7 @@ class SimulationResult:
 
     def _saturation(self) -> np.ndarray | None:
         """Max over the controller's ``saturated [-]`` flags (any block), or None."""
-        cols = [i for i, n in enumerate(self.aux_names)
-                if _strip(n).rsplit(".", 1)[-1] == "saturated"]
+        cols = [i for i, n in enumerate(self.aux_names) if is_saturation_flag(n)]
         if not cols:
             return None
         return np.max(self.aux[:, cols], axis=1)

@@ -24,7 +24,6 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy.linalg as sla
 
 from ..exceptions import SynthesisError
 from ..metrics import rms
@@ -87,13 +86,9 @@ def bound_objective(signals: dict[str, Any], normalisers: dict[str, float]) -> f
 
 def _discretise(lin: LinearSystem, period: float):
     """Exact discretisation for a held force and a road velocity held over a period."""
-    i_v = [d.split(" [")[0] for d in lin.disturbance_names].index("road_velocity")
-    B = np.column_stack([lin.B[:, 0], lin.E[:, i_v]])
-    n = lin.n_states
-    M = np.zeros((n + 2, n + 2))
-    M[:n, :n], M[:n, n:] = lin.A, B
-    E = sla.expm(M * period)
-    return E[:n, :n], E[:n, n], E[:n, n + 1], i_v
+    i_v = lin.disturbance_index("road_velocity")
+    d = lin.discretize(period)
+    return d.A, d.B[:, 0], d.E[:, i_v], i_v
 
 
 def optimal_bound(

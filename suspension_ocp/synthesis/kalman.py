@@ -28,10 +28,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import scipy.linalg
-from scipy.signal import cont2discrete
 
 from ..exceptions import SynthesisError
-from ..models.linear import LinearSystem, _plain, _strip_unit
+from ..labels import plain_labels, strip_unit
+from ..models.linear import LinearSystem
 from ..road import road_roughness
 from ..validation import check_number
 
@@ -340,8 +340,8 @@ def discrete_kalman(
     names, C, D, sigma = _sensor_rows(sys, sensors, sensor_noise)
     G = _road_velocity_column(sys)
     A = np.asarray(sys.A, float)
-    B = np.asarray(sys.B, float)
-    Ad, Bd = _zoh(A, B, T)
+    sampled = sys.discretize(T)
+    Ad, Bd = sampled.A, sampled.B
     _, Qd = van_loan(A, W * (G @ G.T), T)
     Rd = np.diag(sigma**2)
     _check_detectable_discrete(Ad, C, names)
@@ -406,12 +406,6 @@ def van_loan(A: np.ndarray, Qc: np.ndarray, period: float) -> tuple[np.ndarray, 
     return Ad, 0.5 * (Qd + Qd.T)
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    n, m = B.shape
-    Ad, Bd, *_ = cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), T, method="zoh")
-    return np.asarray(Ad), np.asarray(Bd)
-
-
 def _sensor_rows(
     sys: LinearSystem,
     sensors: Sequence[str],
@@ -420,7 +414,7 @@ def _sensor_rows(
     if isinstance(sensors, str) or len(sensors) == 0:
         raise SynthesisError(
             f"sensors must be a non-empty sequence of output names; got {sensors!r}; "
-            f"valid outputs are: {', '.join(_plain(sys.output_names))}"
+            f"valid outputs are: {', '.join(plain_labels(sys.output_names))}"
         )
     noise = dict(sensor_noise or {})
     idx = []
@@ -430,19 +424,19 @@ def _sensor_rows(
         except ValueError:
             raise SynthesisError(
                 f"sensors: unknown output {s!r}; valid outputs are: "
-                f"{', '.join(_plain(sys.output_names))}"
+                f"{', '.join(plain_labels(sys.output_names))}"
             ) from None
     if len(set(idx)) != len(idx):
         raise SynthesisError(f"sensors must not repeat an output; got {list(sensors)!r}")
     labels = tuple(sys.output_names[i] for i in idx)
-    plain = tuple(_strip_unit(s) for s in labels)
-    unknown = [k for k in noise if _strip_unit(k) not in plain]
+    plain = tuple(strip_unit(s) for s in labels)
+    unknown = [k for k in noise if strip_unit(k) not in plain]
     if unknown:
         raise SynthesisError(
             f"sensor_noise names {unknown!r}, which are not among the sensors "
             f"{list(plain)!r}; add them to sensors or remove them"
         )
-    noise = {_strip_unit(k): v for k, v in noise.items()}
+    noise = {strip_unit(k): v for k, v in noise.items()}
     sigma = []
     for name in plain:
         if name in noise:
@@ -469,13 +463,8 @@ def _sensor_rows(
 
 
 def _road_velocity_column(sys: LinearSystem) -> np.ndarray:
-    names = [_strip_unit(d) for d in sys.disturbance_names]
-    if "road_velocity" not in names:
-        raise SynthesisError(
-            "the plant has no 'road_velocity' disturbance to carry the process noise; "
-            f"its disturbances are: {', '.join(names)}"
-        )
-    j = names.index("road_velocity")
+    names = plain_labels(sys.disturbance_names)
+    j = sys.disturbance_index("road_velocity")
     E = np.asarray(sys.E, float)
     others = [i for i in range(E.shape[1]) if i != j and np.any(E[:, i] != 0.0)]
     if others:

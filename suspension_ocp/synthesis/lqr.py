@@ -37,7 +37,8 @@ import numpy as np
 import scipy.linalg
 
 from ..exceptions import SynthesisError
-from ..models.linear import LinearSystem, _plain
+from ..labels import plain_labels
+from ..models.linear import LinearSystem
 from ..validation import check_number
 
 __all__ = [
@@ -133,7 +134,7 @@ def output_weights(
     if not isinstance(weights, Mapping) or not weights:
         raise SynthesisError(
             "weights must be a non-empty mapping {output name: weight >= 0}; got "
-            f"{weights!r}; valid outputs are: {', '.join(_plain(sys.output_names))}"
+            f"{weights!r}; valid outputs are: {', '.join(plain_labels(sys.output_names))}"
         )
     r = _finite("control_weight", control_weight)
     if r <= 0:
@@ -148,7 +149,7 @@ def output_weights(
         except ValueError:
             raise SynthesisError(
                 f"weights: unknown output {name!r}; valid outputs are: "
-                f"{', '.join(_plain(sys.output_names))}"
+                f"{', '.join(plain_labels(sys.output_names))}"
             ) from None
         q = _finite(f"weight of {name!r}", value)
         if q < 0:

@@ -58,11 +58,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.optimize as sopt
 
 from ..exceptions import ControllerError, SuspensionOCPError
-from ..models.linear import LinearSystem, _strip_unit
+from ..labels import strip_unit
+from ..models.linear import LinearSystem
 from ..params import VehicleParams
 
 __all__ = [
@@ -198,12 +198,9 @@ def _as_matrix(name: str, value: Any, shape: tuple[int, int] | None = None) -> n
     return arr
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = sla.expm(M * period)
-    return E[:n, :n], E[:n, n:]
+def _zoh(plant: LinearSystem, period: float) -> tuple[np.ndarray, np.ndarray]:
+    d = plant.discretize(period)
+    return d.A, d.B
 
 
 def _check_period(period: Any) -> float | None:
@@ -234,7 +231,7 @@ def _controller_matrices(
                 f"period = {period} s differs from the controller's period "
                 f"{controller.period} s; omit period"
             )
-        names = [_strip_unit(n) for n in controller.measurement_names]
+        names = [strip_unit(n) for n in controller.measurement_names]
         idx = [plant.output_index(n) for n in names]
         if len(controller.command_names) != 1:
             raise ControllerError(
@@ -330,7 +327,7 @@ def _build_loop(
     A, B = plant.A, plant.B
     if kind == "static":
         if period is not None:
-            A, B = _zoh(A, B, period)
+            A, B = _zoh(plant, period)
         return _Loop(A, B, data, 0.0, period)
     Ac, Bc, Cc, Dc = (np.asarray(m, dtype=float) for m in data)
     Dc = Dc.reshape(1, -1)
@@ -341,7 +338,7 @@ def _build_loop(
             raise ControllerError(f"controller {name} must be finite; it contains NaN or inf")
     Cm, Dm = plant.C[idx], plant.D[idx]
     if period is not None:
-        A, B = _zoh(A, B, period)
+        A, B = _zoh(plant, period)
         if np.any(Bc @ Dm) or np.any(Dc @ Dm):
             # a measurement with force feedthrough is taken with the previous
             # command (as in the simulator): extra state u_{k-1}

@@ -68,6 +68,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..exceptions import InfeasibleDesignError, SuspensionOCPError, SynthesisError
+from ..labels import plain_labels
 from ..models.linear import LinearSystem
 from ..params import VehicleParams
 from ..road import road_roughness
@@ -179,13 +180,7 @@ def _channels(sys: LinearSystem, s0: float) -> _Channels:
             f"the tuning functions need one actuator input; sys has {len(sys.input_names)} "
             f"({', '.join(sys.input_names)}): select the force input first"
         )
-    try:
-        k_w = [n.split(" [")[0] for n in sys.disturbance_names].index("road_velocity")
-    except ValueError:
-        raise SuspensionOCPError(
-            "sys must have a 'road_velocity' disturbance (the white-noise road input); "
-            f"its disturbances are: {', '.join(sys.disturbance_names)}"
-        ) from None
+    k_w = sys.disturbance_index("road_velocity")
     c, d = {}, {}
     for name in QUANTITIES[:3]:
         i = sys.output_index(name)
@@ -1085,7 +1080,7 @@ def inverse_lqr(
     nx = sys.n_states
     # scaling: x = T x~, u = s_u u~ and each output by its RMS in the closed loop of K
     # driven by the road velocity (or through B if the plant has no road input)
-    names = [n.split(" [")[0] for n in sys.disturbance_names]
+    names = plain_labels(sys.disturbance_names)
     g = sys.E[:, names.index("road_velocity")] if "road_velocity" in names else B[:, 0]
     Wc = _covariance(A - B @ K, g)
     t = np.sqrt(np.maximum(np.diag(Wc), 1e-300))
@@ -1584,10 +1579,8 @@ def controller_rms(
                              "use closed_loop_rms")
     Ac, Bc, Cc, Dc = mats
     n, nc = sys.n_states, Ac.shape[0]
-    names = [w.split(" [")[0] for w in sys.disturbance_names]
-    e_v = sys.E[:, names.index("road_velocity")]
-    f_h = sys.F[:, names.index("road_height")]
-    f_v = sys.F[:, names.index("road_velocity")]
+    i_v, i_h = sys.disturbance_index("road_velocity"), sys.disturbance_index("road_height")
+    e_v, f_h, f_v = sys.E[:, i_v], sys.F[:, i_h], sys.F[:, i_v]
     alpha = 2 * math.pi * f0
     # Augmented plant, state [x, z_r]: dz_r = -alpha z_r + sigma w.
     na = n + 1
@@ -1630,5 +1623,4 @@ def _road_velocity_row(sys: LinearSystem, name: str) -> float:
     """Road-velocity feedthrough of a quantity, except the tire load's (by convention)."""
     if name in ("dynamic_tire_load", "actuator_force"):
         return 0.0
-    k = [w.split(" [")[0] for w in sys.disturbance_names].index("road_velocity")
-    return float(sys.F[sys.output_index(name), k])
+    return float(sys.F[sys.output_index(name), sys.disturbance_index("road_velocity")])
