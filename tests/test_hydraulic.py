@@ -82,7 +82,7 @@ def test_envelope_closed_form(act, veh):
     assert op.static_force == pytest.approx(weight, rel=1e-12)
     assert op.push_authority == pytest.approx(push - weight, rel=1e-12)
     assert op.pull_authority == pytest.approx(pull + weight, rel=1e-12)
-    # NOTES.md: about +/-86 kN either way, static load pressure ~9.6 MPa.
+    # docs/paper-reading.md: about +/-86 kN either way, static load pressure ~9.6 MPa.
     assert 85e3 < op.pull_authority < op.push_authority < 88e3
     assert op.load_pressure == pytest.approx(weight / 5.67e-3, rel=1e-9)
 

@@ -12,7 +12,7 @@ from suspension_ocp.params import GRAVITY, VehicleParams, describe, load_toml, w
 
 
 def test_paper_values_are_table_4_in_si(vehicle):
-    # Table 4, stiffnesses read as N/m (NOTES.md).
+    # Table 4, stiffnesses read as N/m (docs/paper-reading.md).
     assert vehicle.sprung_mass == 5580.0
     assert vehicle.unsprung_mass == 460.0
     assert vehicle.suspension_stiffness == 5.8e6

@@ -89,7 +89,7 @@ def test_natural_frequencies_and_damping_ratios(plant, vehicle):
     ref = roots[roots.imag > 0]
     ref_wn = np.sort(np.abs(ref))
     np.testing.assert_allclose(wn, ref_wn, rtol=1e-9)
-    # The body mode is lightly damped (about 2.5 %, NOTES.md) and near 2.5 Hz.
+    # The body mode is lightly damped (about 2.5 %, docs/paper-reading.md) and near 2.5 Hz.
     assert 0.02 < zeta[0] < 0.03
     assert 2.3 < wn[0] / (2 * np.pi) < 2.7
 

@@ -24,7 +24,7 @@ NB..PB, header ``ec\\e,NB,NM,NS,ZE,PS,PM,PB``. The packaged files
 ``delta_kp``, ``delta_ki``, ``delta_kd`` transcribe Tables 1-3; Tables 2 and 3
 lost their row labels in the text extraction, and each of their rows carries
 eight entries whose last repeats its first: the consequents are the first
-seven (see ``/work/shared/paper/NOTES.md``).
+seven (see ``docs/paper-reading.md``).
 """
 
 from __future__ import annotations

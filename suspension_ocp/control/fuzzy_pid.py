@@ -167,7 +167,7 @@ class FuzzyPIDGains(ParamsBase):
         (``q = K0 / 12``). ``k_e = 600 1/m`` and ``k_ec = 60 s/m`` map 10 mm
         and 0.1 m/s (body motion on a class C road at 10 m/s) to the universe
         edge. ``F_max = 86 kN`` is the authority of the paper's actuator about
-        the static load either way (NOTES.md, 2.3). ``T_f = 5 ms`` filters
+        the static load either way (docs/paper-reading.md, section 2.3). ``T_f = 5 ms`` filters
         above 200 rad/s, beyond wheel hop.
         """
         kp0, ki0, kd0 = 2.0e6, 1.0e7, 2.5e5

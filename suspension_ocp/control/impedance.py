@@ -1,7 +1,7 @@
 """Position-based impedance control of section 3.2(1), equations (35)-(38).
 
 The impedance model (35), with the printed typo fixed (the paper writes
-``k_d dz_sd``; the stiffness multiplies the displacement, see NOTES)::
+``k_d dz_sd``; the stiffness multiplies the displacement, see docs/paper-reading.md)::
 
     m_d ddz_sd + c_d dz_sd + k_d z_sd = F_dl                         (35)
 

@@ -4,8 +4,8 @@ Both controllers command the desired actuator force ``F_b = -K x`` of (32),
 labelled ``"force_demand [N]"``: on the ideal-force quarter car it is the
 actuator force itself, on the hydraulic plant it is the reference of the inner
 force loop (27)-(29) (chain them with :func:`~suspension_ocp.control.base.cascade`).
-The force is the increment about the static equilibrium (see NOTES, hydraulic
-actuator): ``x`` and ``y`` are deviations from the plant's equilibrium
+The force is the increment about the static equilibrium (see docs/paper-reading.md,
+hydraulic actuator): ``x`` and ``y`` are deviations from the plant's equilibrium
 ``(x_eq, u_eq)`` on a flat road.
 
 Timing. The simulator samples at ``t_k`` and hands the controller

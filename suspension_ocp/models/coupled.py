@@ -152,7 +152,7 @@ def hydraulic_quarter_car(
         notes=(
             f"tire model: {tire}",
             "the cylinder carries F_0 = share*m_s*g statically; actuator_force is the "
-            "increment A1 p1 - A2 p2 - B_p v_p - F_0 (NOTES.md, Hydraulic actuator)",
+            "increment A1 p1 - A2 p2 - B_p v_p - F_0 (docs/paper-reading.md, hydraulic actuator)",
             "continuity (17)-(18) read with chamber 2 shrinking on extension "
             "(V_b - A2 x_p, -dp_2) and leakage C_a (p1 - p2) + C_b p_i, the reading "
             "that makes the printed (19) and (23)-(24) follow",

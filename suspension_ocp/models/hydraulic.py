@@ -204,7 +204,7 @@ class ActuatorParams(ParamsBase):
     static_load_share: float = quantity(
         "-",
         "1.0: the cylinder carries the whole sprung weight (the midpoint of its "
-        "envelope, 55.1 kN, is m_s g = 54.7 kN; see NOTES.md)",
+        "envelope, 55.1 kN, is m_s g = 54.7 kN; see docs/paper-reading.md)",
         strict=False,
         maximum=1.0,
     )

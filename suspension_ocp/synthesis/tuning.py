@@ -128,7 +128,7 @@ DEFAULT_FORCE_AUTHORITY = 86.0e3
 
 The cylinder (section 2.3) pushes at most ``A1 p_s = 141.75 kN`` and pulls at
 most ``A2 p_s = 31.5 kN``; it carries the sprung weight ``m_s g = 54.72 kN``
-(docs/NOTES: the command is the increment about it). The headroom is
+(docs/paper-reading.md: the command is the increment about it). The headroom is
 ``141.75 - 54.72 = 87.0 kN`` in push and ``31.5 + 54.72 = 86.2 kN`` in pull;
 the smaller, rounded down, is 86 kN either way.
 """
