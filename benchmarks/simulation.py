@@ -396,7 +396,7 @@ def skfuzzy_fpl_controller(
     if pos is None or "gains" not in pos or "rule_bases" not in pos:
         raise SimulationError(
             f"controller {controller.name!r} has no fuzzy-PID 'position' settings with gains "
-            "and rule_bases; build it with fpl(..., position=fuzzy_pid_controller(...))"
+            "and rule_bases; build it with fpl(..., position=fuzzy_pid(...))"
         )
     g = pos["gains"]
     engine = gain_engine if gain_engine is not None else _skfuzzy_engine(

@@ -184,10 +184,11 @@ def _cmd_margins(args: argparse.Namespace) -> int:
 
     bounds = dict(min_gain_margin_db=args.min_gain_margin_db,
                   min_phase_margin_deg=args.min_phase_margin_deg,
-                  min_delay_margin_s=args.min_delay_margin_ms * 1e-3,
+                  min_delay_margin_ms=args.min_delay_margin_ms,
                   max_sensitivity_peak=args.max_sensitivity_peak)
     design = _active_design(args)
-    margins = loop_margins(design.margin_plant, design.margin_controller)
+    margins = loop_margins(design.margin_plant, design.margin_controller.linearize(),
+                           loop="force command of the ideal-force quarter car")
     print(f"{args.controller}: loop broken at the force command (ideal-force quarter car, "
           f"linearised; controller sampled at {design.margin_controller.period * 1e3:g} ms)")
     print(margins.summary())
@@ -198,7 +199,7 @@ def _cmd_margins(args: argparse.Namespace) -> int:
 
         def build(vehicle, speed):
             if speed not in controllers:
-                controllers[speed] = _active_design(args, speed).margin_controller
+                controllers[speed] = _active_design(args, speed).margin_controller.linearize()
             return quarter_car(vehicle).linearize(), controllers[speed]
 
         table = robust_margins(build, vehicle=nominal)
@@ -254,7 +255,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                                          speed=args.speed)}
         fpl = build_design("fpl", vehicle=vehicle, speed=args.speed, road_class=road_class,
                            ideal_force=True)
-        points["FPL"] = controller_rms(sys_lin, fpl.margin_controller, roughness=road_class,
+        points["FPL"] = controller_rms(sys_lin, fpl.margin_controller.linearize(),
+                                       roughness=road_class,
                                        speed=args.speed)
         markers = {k: (v["body_accel"], v["dynamic_tire_load"]) for k, v in points.items()}
         ax = plot_pareto(front, markers=markers)

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from .control.base import Controller
 from .exceptions import SuspensionOCPError
+from .studies.designs import Design
 from .synthesis.margins import Margins, MarginTable, loop_margins, margin_check
 
 __all__ = ["assert_margins"]
@@ -38,7 +40,11 @@ def assert_margins(
           :func:`loop_margins`), checked as is;
         * a :class:`MarginTable` (from :func:`robust_margins`): every row is
           checked and the messages name the operating point;
-        * a ``(plant, controller)`` tuple, passed to :func:`loop_margins`;
+        * a :class:`~suspension_ocp.studies.designs.Design` (its outer loop,
+          the controller linearised at its operating point);
+        * a ``(plant, controller)`` tuple, passed to :func:`loop_margins`
+          (a :class:`~suspension_ocp.control.base.Controller` is linearised
+          at its operating point first);
         * a design with attributes ``system`` and ``K`` (e.g. an
           :class:`~suspension_ocp.synthesis.tuning.H2Design`), ``u = -K x``.
     min_gain_margin_db : float or None
@@ -61,7 +67,7 @@ def assert_margins(
     requirements = dict(
         min_gain_margin_db=min_gain_margin_db,
         min_phase_margin_deg=min_phase_margin_deg,
-        min_delay_margin_s=None if min_delay_margin_ms is None else min_delay_margin_ms * 1e-3,
+        min_delay_margin_ms=min_delay_margin_ms,
         max_sensitivity_peak=max_sensitivity_peak,
     )
     if isinstance(design_or_margins, MarginTable):
@@ -82,10 +88,18 @@ def _margins_of(obj: Any, period: float | None) -> Margins:
     if isinstance(obj, Margins):
         return obj
     if isinstance(obj, tuple) and len(obj) == 2:
-        return loop_margins(obj[0], obj[1], period=period)
+        plant, controller = obj
+        if isinstance(controller, Controller):
+            controller = controller.linearize()
+        return loop_margins(plant, controller, period=period)
+    if isinstance(obj, Design):
+        if obj.margin_plant is None or obj.margin_controller is None:
+            raise SuspensionOCPError(f"design {obj.name!r} has no loop to check (passive)")
+        return loop_margins(obj.margin_plant, obj.margin_controller.linearize(),
+                            loop="force command of the ideal-force quarter car")
     if hasattr(obj, "system") and hasattr(obj, "K"):
         return loop_margins(obj.system, obj.K, period=period)
     raise SuspensionOCPError(
-        "design_or_margins must be Margins, a MarginTable, a (plant, controller) tuple or a "
-        f"design with .system and .K; got {type(obj).__name__}"
+        "design_or_margins must be Margins, a MarginTable, a Design, a (plant, controller) "
+        f"tuple or a synthesis result with .system and .K; got {type(obj).__name__}"
     )

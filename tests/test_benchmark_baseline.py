@@ -158,8 +158,8 @@ def _fpl_block(plant):
     branch of the numpy PID (leak, conditional integration, saturation) runs.
     """
     from suspension_ocp.control.fpl import fpl
-    from suspension_ocp.control.fuzzy_pid import FuzzyPIDGains, fuzzy_pid_controller
-    from suspension_ocp.control.impedance import ImpedanceParams, impedance_controller
+    from suspension_ocp.control.fuzzy_pid import FuzzyPIDGains, fuzzy_pid
+    from suspension_ocp.control.impedance import ImpedanceParams, impedance
     from suspension_ocp.control.state_feedback import lqg
     from suspension_ocp.synthesis.kalman import discrete_kalman, road_velocity_intensity
     from suspension_ocp.synthesis.lqr import paper_lqr
@@ -176,8 +176,8 @@ def _fpl_block(plant):
     return fpl(
         plant,
         lqg=lqg(plant, lqr_result=k, kalman_result=kf, period=DT, force_limit=86e3),
-        impedance=impedance_controller(plant, ImpedanceParams.default(), period=DT),
-        position=fuzzy_pid_controller(plant, gains, period=DT),
+        impedance=impedance(plant, ImpedanceParams.default(), period=DT),
+        position=fuzzy_pid(plant, gains, period=DT),
         force_limit=86e3,
         washout_frequency=0.3,
     )

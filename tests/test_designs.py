@@ -84,7 +84,7 @@ def test_margin_loops_are_stable(designs):
 
     for name in ACTIVE:
         d = designs[name]
-        m = loop_margins(d.margin_plant, d.margin_controller)
+        m = loop_margins(d.margin_plant, d.margin_controller.linearize())
         assert m.closed_loop_stable, name
 
 
@@ -149,7 +149,7 @@ def test_fpl_stationary_loop_keeps_deflection_below_passive(plant):
 
     d = build_design("fpl", ideal_force=True)
     lin = plant.linearize()
-    fpl = controller_rms(lin, d.margin_controller, roughness="C", speed=10.0)
+    fpl = controller_rms(lin, d.margin_controller.linearize(), roughness="C", speed=10.0)
     ps = closed_loop_rms(lin, np.zeros((1, 4)), roughness="C", speed=10.0)
     for k in ("body_accel", "suspension_deflection", "dynamic_tire_load"):
         assert fpl[k] < ps[k], k
@@ -178,11 +178,11 @@ def test_lqg_margins_are_computed_and_depend_on_the_filter_input(plant, vehicle)
 
     sys = plant.linearize()
     K = tuned_lqr(vehicle).K
-    lqr_m = loop_margins(sys, build_design("lqr", ideal_force=True).margin_controller)
-    ours = loop_margins(sys, build_design("lqg", ideal_force=True).margin_controller)
+    lqr_m = loop_margins(sys, build_design("lqr", ideal_force=True).margin_controller.linearize())
+    ours = loop_margins(sys, build_design("lqg", ideal_force=True).margin_controller.linearize())
     # Recovery: the same margins to 1 % (the filter only adds estimation error).
     assert ours.gain_margin_upper_db == pytest.approx(lqr_m.gain_margin_upper_db, rel=0.01)
-    assert ours.delay_margin_s == pytest.approx(lqr_m.delay_margin_s, rel=0.01)
+    assert ours.delay_margin_ms == pytest.approx(lqr_m.delay_margin_ms, rel=0.01)
     noise = {"suspension_deflection": 1e-2, "body_accel": 5.0, "body_velocity": 0.1,
              "wheel_velocity": 0.1}  # 100x the default sensor noise
     kf = discrete_kalman(sys, period=1e-3, process_noise=road_velocity_intensity("C", 10.0),

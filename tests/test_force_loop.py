@@ -13,7 +13,7 @@ import pytest
 
 from suspension_ocp.control.base import cascade, make_controller
 from suspension_ocp.control.force_loop import FORCE_LOOP_AUX, force_loop
-from suspension_ocp.control.passive import passive
+from suspension_ocp.control.passive import ideal_force, passive
 from suspension_ocp.exceptions import ControllerError
 from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.road import RoadProfile, iso8608_road
@@ -124,9 +124,8 @@ def _skyhook(plant, period, c_sky):
     y = ca.SX.sym("y", len(plant.output_names))
     dz_s = y[plant.output_index("body_velocity")]
     return make_controller(
-        "skyhook", xc=ca.SX.sym("xc", 0), y=y, r=ca.SX.sym("r", 0), xc_next=ca.SX(0, 1),
-        u=-c_sky * dz_s, period=period, measurement_names=plant.output_names,
-        command_names=("actuator_force [N]",),
+        "skyhook", y=y, u=-c_sky * dz_s, period=period, measurement_names=plant.output_names,
+        command_names=("force_demand [N]",), y_op=plant.y_eq,
     )
 
 
@@ -136,7 +135,8 @@ def test_outer_controller_sees_an_ideal_force_actuator(hplant, step):
     dt, period = step
     road = iso8608_road("C", speed=10.0, duration=1.5, dt=dt, rng=np.random.default_rng(11))
     qc = quarter_car()
-    ideal = simulate(qc, _skyhook(qc, period, 3e4), road, dt=dt)
+    ideal = simulate(qc, cascade(_skyhook(qc, period, 3e4), ideal_force(qc, period=period),
+                                 name="skyhook_ideal"), road, dt=dt)
     # (cascade's default name "outer+inner" is not a valid CasADi name: pass one.)
     loop = cascade(_skyhook(hplant, period, 3e4), force_loop(hplant, k_p=300.0, period=period),
                    name="skyhook_force_loop")

@@ -19,7 +19,7 @@ from suspension_ocp.control.fuzzy_pid import (
     FUZZY_PID_AUX,
     FUZZY_PID_STATES,
     FuzzyPIDGains,
-    fuzzy_pid_controller,
+    fuzzy_pid,
     fuzzy_pid_step,
 )
 from suspension_ocp.exceptions import ControllerError, ParameterError
@@ -136,7 +136,7 @@ def test_anti_windup_bounds_integral():
 def test_saturation_respects_force_limit_and_flag():
     plant = quarter_car()
     g = FuzzyPIDGains.default()
-    c = fuzzy_pid_controller(plant, g, period=1e-3)
+    c = fuzzy_pid(plant, g, period=1e-3)
     rng = np.random.default_rng(22)
     xc = c.x0
     iz = plant.output_index("body_displacement")
@@ -155,7 +155,7 @@ def test_saturation_respects_force_limit_and_flag():
 
 def test_controller_interface_labels_and_shapes():
     plant = quarter_car()
-    c = fuzzy_pid_controller(plant, FuzzyPIDGains.default(), period=2e-3)
+    c = fuzzy_pid(plant, FuzzyPIDGains.default(), period=2e-3)
     assert c.measurement_names == plant.output_names
     assert c.command_names == ("actuator_force [N]",)
     assert c.reference_names == ("body_displacement_setpoint [m]",)
@@ -176,9 +176,9 @@ def test_controller_interface_labels_and_shapes():
 def test_controller_rejects_bad_measured_and_gains():
     plant = quarter_car()
     with pytest.raises(ControllerError, match="displacement output in m"):
-        fuzzy_pid_controller(plant, period=1e-3, measured="body_accel")
+        fuzzy_pid(plant, period=1e-3, measured="body_accel")
     with pytest.raises(ValueError, match="unknown output"):
-        fuzzy_pid_controller(plant, period=1e-3, measured="height")
+        fuzzy_pid(plant, period=1e-3, measured="height")
     with pytest.raises(ControllerError, match="period"):
         fuzzy_pid_step(FuzzyPIDGains.default(), period=0.0)
     with pytest.raises(ParameterError, match="proportional_correction must be <="):
@@ -210,7 +210,7 @@ def _mass_plant(mass: float) -> Plant:
 def test_closed_loop_on_a_mass_reaches_setpoint_with_load():
     mass, load, setpoint, period = 5580.0, 2.0e4, 0.005, 2e-3
     plant = _mass_plant(mass)
-    c = fuzzy_pid_controller(plant, FuzzyPIDGains.default(), period=period)
+    c = fuzzy_pid(plant, FuzzyPIDGains.default(), period=period)
     # exact zero-order-hold discretisation of m ddz = F - F_load
     a = np.array([[0.0, 1.0], [0.0, 0.0]])
     b = np.array([[0.0, 0.0], [1.0 / mass, -1.0 / mass]])

@@ -11,7 +11,7 @@ import scipy.linalg
 
 from suspension_ocp.control.impedance import (
     ImpedanceParams,
-    impedance_controller,
+    impedance,
     impedance_filter,
     impedance_magnitude,
     impedance_transfer,
@@ -147,7 +147,7 @@ def test_controller_feeds_dynamic_tire_load_through_the_filter():
     plant = quarter_car()
     p = _params(m=3.0e4, zeta=0.9, omega_n=4.0)
     T = 1e-3
-    ctrl = impedance_controller(plant, p, period=T)
+    ctrl = impedance(plant, p, period=T)
     filt = impedance_filter(p, period=T)
     assert ctrl.command_names == ("z_sd [m]",)
     rng = np.random.default_rng(9)

@@ -72,7 +72,7 @@ def test_controller_rms_of_a_sampled_lqr_matches_the_continuous_lyapunov(plant, 
 
     sys = plant.linearize()
     ctrl = state_feedback(plant, search.K, period=2e-4)
-    got = controller_rms(sys, ctrl, roughness="C", speed=10.0)
+    got = controller_rms(sys, ctrl.linearize(), roughness="C", speed=10.0)
     want = closed_loop_rms(sys, search.K, roughness="C", speed=10.0)
     # One-sample delay of 0.2 ms against a 18 rad/s crossover: ~0.4 % phase; 2 % allows it.
     for k in want:

@@ -90,7 +90,7 @@ def test_margins_agree_with_python_control(sys, tau):
     i = np.argmin(np.abs(pm))
     expected_pm = abs(pm[i]) if m.closed_loop_stable else pm[i]
     assert m.phase_margin_deg == pytest.approx(expected_pm, rel=rtol)
-    assert m.phase_crossover_frequency == pytest.approx(wgc[i], rel=rtol)
+    assert m.gain_crossover_frequency == pytest.approx(wgc[i], rel=rtol)
     assert m.sensitivity_peak == pytest.approx(1 / sm.min(), rel=rtol)
     # closed-loop stability agrees with python-control's feedback poles
     cl = control.feedback(_control_loop(sys, ctrl), 1)
@@ -127,7 +127,7 @@ def test_delay_margin_brackets_the_pade_instability(sys, case):
         ctrl = _lagged(K, 2e-3)
         m = mg.loop_margins(sys, ctrl, measurements=list(sys.state_names))
         L = _control_loop(sys, ctrl)
-    tau = m.delay_margin_s
+    tau = 1e-3 * m.delay_margin_ms
     assert 0 < tau < 0.1
 
     def stable_with_delay(d):
@@ -148,7 +148,7 @@ def test_discrete_static_gain_agrees_with_python_control(sys):
     _, pm, _, _, wgc, _ = control.stability_margins(Ld, returnall=True, method="poly")
     i = np.argmin(np.abs(pm))
     assert m.phase_margin_deg == pytest.approx(abs(pm[i]), rel=1e-6)
-    assert m.phase_crossover_frequency == pytest.approx(wgc[i], rel=1e-6)
+    assert m.gain_crossover_frequency == pytest.approx(wgc[i], rel=1e-6)
     # at the Nyquist frequency (z = -1) L is real; python-control's poly method
     # does not list that crossing, so compare with its response there
     l_nyq = complex(Ld(-1.0))
@@ -157,7 +157,7 @@ def test_discrete_static_gain_agrees_with_python_control(sys):
     # sampling costs phase: the margins shrink compared with the continuous loop
     mc = mg.loop_margins(sys, K)
     assert m.phase_margin_deg < mc.phase_margin_deg
-    assert m.delay_margin_s < mc.delay_margin_s
+    assert m.delay_margin_ms < mc.delay_margin_ms
 
 
 def test_casadi_controller_matches_static_gain(sys):
@@ -169,10 +169,10 @@ def test_casadi_controller_matches_static_gain(sys):
                            u=-ca.mtimes(ca.DM(K), states), period=1e-3,
                            measurement_names=plant.output_names,
                            command_names=("actuator_force [N]",))
-    a = mg.loop_margins(sys, ctrl)
+    a = mg.loop_margins(sys, ctrl.linearize())
     b = mg.loop_margins(sys, K, period=1e-3)
     assert a.period == 1e-3
-    for f in ("gain_margin_upper_db", "phase_margin_deg", "delay_margin_s", "disk_margin",
+    for f in ("gain_margin_upper_db", "phase_margin_deg", "delay_margin_ms", "disk_margin",
               "sensitivity_peak"):
         assert getattr(a, f) == pytest.approx(getattr(b, f), rel=1e-9), f
 
@@ -196,11 +196,11 @@ def test_discrete_feedthrough_uses_previous_command(sys):
 
 def test_margin_check_names_each_violation(sys):
     m = mg.loop_margins(sys, _lqr_state(sys, STRONG))
-    req = dict(min_gain_margin_db=6.0, min_phase_margin_deg=45.0, min_delay_margin_s=1e-3,
+    req = dict(min_gain_margin_db=6.0, min_phase_margin_deg=45.0, min_delay_margin_ms=1.0,
                max_sensitivity_peak=2.0)
     assert mg.margin_check(m, **req) == []
     bad = dataclasses.replace(m, gain_margin_upper_db=3.0, gain_margin_lower_db=-2.5,
-                              phase_margin_deg=30.0, delay_margin_s=2e-4, sensitivity_peak=2.6)
+                              phase_margin_deg=30.0, delay_margin_ms=0.2, sensitivity_peak=2.6)
     msgs = mg.margin_check(bad, **req)
     assert len(msgs) == 5
     expect = [("upper gain margin", "3 dB", "6 dB"), ("lower gain margin", "-2.5 dB", "-6 dB"),

@@ -12,6 +12,21 @@ plant's outputs, in ``plant.output_names`` order), ``r`` the reference
 gains...) logged by the simulator. Blocks chain with :func:`cascade`: the
 outer block's command is the inner block's reference, so an outer controller
 drives an ideal force actuator or a hydraulic force loop alike.
+
+Conventions the rest of the package relies on (:mod:`suspension_ocp.labels`):
+
+* an aux signal labelled :data:`~suspension_ocp.labels.SATURATED` (``"saturated [-]"``,
+  any cascade prefix) is 1 while the block's command is limited; the simulator's
+  saturation metrics are the maximum over all such flags;
+* the outer controllers command :data:`~suspension_ocp.labels.FORCE_DEMAND`
+  (``"force_demand [N]"``), the desired actuator force; an inner block (the
+  hydraulic force loop, or the ideal actuator) takes it as its reference and
+  commands the plant's input;
+* every label carries its SI unit in brackets.
+
+Every controller knows the measurement it sees at the plant's equilibrium
+(``y_op``), so :meth:`Controller.linearize` linearises it at its operating
+point: the steady controller state for the equilibrium measurements.
 """
 
 from __future__ import annotations
@@ -24,9 +39,39 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError
+from ..labels import plain_labels
+from ..models.linear import LinearSystem
 from ..validation import check_number
 
-__all__ = ["Controller", "cascade", "make_controller", "check_period"]
+__all__ = [
+    "Controller",
+    "ControllerOperatingPoint",
+    "cascade",
+    "make_controller",
+    "check_period",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerOperatingPoint:
+    """A steady state of a controller for constant measurements and reference.
+
+    Attributes
+    ----------
+    state : ndarray
+        ``xc`` with ``step(xc, y_op, r_op)`` returning ``xc`` again.
+    command : ndarray
+        The command ``u`` held there.
+    measurement : ndarray
+        ``y_op``, the measurements it was computed for.
+    reference : ndarray
+        ``r_op``.
+    """
+
+    state: np.ndarray
+    command: np.ndarray
+    measurement: np.ndarray
+    reference: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,6 +100,10 @@ class Controller:
         Labels of ``aux``.
     settings : mapping
         The design settings (gains, weights, rule files) for result metadata.
+    y_op : ndarray
+        The measurement vector at the plant's equilibrium (the plant's outputs
+        at ``x_eq, u_eq`` on a flat road): the default operating point of
+        :meth:`linearize`. Zero if not given.
     """
 
     name: str
@@ -67,9 +116,18 @@ class Controller:
     state_names: tuple[str, ...] = ()
     aux_names: tuple[str, ...] = ()
     settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    y_op: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "x0", np.asarray(self.x0, float).ravel())
+        n_y = len(self.measurement_names)
+        y_op = np.zeros(n_y) if self.y_op is None else np.asarray(self.y_op, float).ravel()
+        if y_op.size != n_y or not np.all(np.isfinite(y_op)):
+            raise ControllerError(
+                f"controller {self.name!r}: y_op must hold {n_y} finite measurements (the "
+                f"plant's equilibrium outputs); got {y_op.size} values"
+            )
+        object.__setattr__(self, "y_op", y_op)
         check_period(self.period)
         shapes = {
             "xc": len(self.state_names),
@@ -102,39 +160,215 @@ class Controller:
         return len(self.state_names)
 
     def __call__(self, xc: Any, y: Any, r: Any | None = None) -> tuple[np.ndarray, ...]:
-        """Evaluate one step numerically: returns ``(xc_next, u, aux)`` as arrays."""
+        """Evaluate one step numerically: returns ``(xc_next, u, aux)`` as arrays.
+
+        Parameters
+        ----------
+        xc : array_like
+            Controller state.
+        y : array_like
+            Measurements (the plant's outputs).
+        r : array_like, optional
+            Reference; default zero.
+        """
         r = np.zeros(len(self.reference_names)) if r is None else r
         return tuple(np.array(v, dtype=float).ravel() for v in self.step(xc, y, r))
 
+    def _point(self, y_op: Any, r_op: Any) -> tuple[np.ndarray, np.ndarray]:
+        y = self.y_op if y_op is None else np.asarray(y_op, float).ravel()
+        r = np.zeros(len(self.reference_names)) if r_op is None else np.asarray(r_op,
+                                                                                  float).ravel()
+        for label, vec, n in (("y_op", y, len(self.measurement_names)),
+                              ("r_op", r, len(self.reference_names))):
+            if vec.size != n or not np.all(np.isfinite(vec)):
+                raise ControllerError(
+                    f"controller {self.name!r}: {label} must hold {n} finite values; got "
+                    f"{vec.size}"
+                )
+        return y, r
+
+    def operating_point(self, y_op: Any = None, r_op: Any = None) -> ControllerOperatingPoint:
+        """The steady controller state for constant measurements ``y_op`` and reference ``r_op``.
+
+        Solves ``xc = step(xc, y_op, r_op)`` by Newton's method from ``x0``
+        (least-squares steps, so integrators whose steady state is not unique
+        keep the value of ``x0``). Every builder of the package starts its
+        controller at that steady state already; the solve then returns ``x0``.
+
+        Parameters
+        ----------
+        y_op : array_like, optional
+            Measurements, in ``measurement_names`` order; default :attr:`y_op`,
+            the plant's equilibrium outputs.
+        r_op : array_like, optional
+            Reference; default zero.
+
+        Returns
+        -------
+        ControllerOperatingPoint
+
+        Raises
+        ------
+        ControllerError
+            If no steady state is found (e.g. an integrator fed a nonzero error).
+        """
+        y, r = self._point(y_op, r_op)
+        n = self.n_states
+        xc = ca.SX.sym("xc", n)
+        xn, u, _ = self.step(xc, y, r)
+        res = ca.Function("steady_state_residual", [xc], [xn - xc, ca.jacobian(xn - xc, xc), u])
+        x = self.x0.copy()
+        scale = 1.0 + np.abs(x)
+        for _ in range(50):
+            g, J, _ = (np.array(v, dtype=float) for v in res(x))
+            g = g.ravel()
+            if np.all(np.abs(g) <= 1e-10 * scale):
+                break
+            step = np.linalg.lstsq(J.reshape(n, n), -g, rcond=None)[0]
+            x = x + step
+            scale = 1.0 + np.abs(x)
+        g, _, u0 = (np.array(v, dtype=float) for v in res(x))
+        if n and not np.all(np.abs(g.ravel()) <= 1e-8 * (1.0 + np.abs(x))):
+            worst = int(np.argmax(np.abs(g.ravel()) / (1.0 + np.abs(x))))
+            raise ControllerError(
+                f"controller {self.name!r} has no steady state for these measurements: state "
+                f"{self.state_names[worst]!r} keeps changing (by {g.ravel()[worst]:.3g} per "
+                "period); an integrator is fed a nonzero error. Pass the measurements of an "
+                "equilibrium (the default, y_op)"
+            )
+        return ControllerOperatingPoint(state=x, command=u0.ravel(), measurement=y,
+                                        reference=r)
+
+    def linearize(self, y_op: Any = None, r_op: Any = None) -> LinearSystem:
+        """The controller linearised at its operating point, as a discrete LinearSystem.
+
+        With ``xc*`` the steady state of :meth:`operating_point` and deviations
+        ``dx = xc - xc*``, ``dy = y - y_op``, ``dr = r - r_op``, ``du = u - u*``::
+
+            dx[k+1] = A dx[k] + B dy[k] + E dr[k]
+              du[k] = C dx[k] + D dy[k] + F dr[k]
+
+        from CasADi Jacobians of :attr:`step`. Saturations and switches take the
+        branch active at the operating point.
+
+        Parameters
+        ----------
+        y_op : array_like, optional
+            Measurements of the operating point; default :attr:`y_op`, the
+            plant's equilibrium outputs.
+        r_op : array_like, optional
+            Reference of the operating point; default zero.
+
+        Returns
+        -------
+        LinearSystem
+            ``period`` = the controller's; inputs ``measurement_names``,
+            disturbances ``reference_names``, outputs ``command_names``, states
+            ``state_names``.
+        """
+        op = self.operating_point(y_op, r_op)
+        n, ny, nr = self.n_states, len(self.measurement_names), len(self.reference_names)
+        xc = ca.SX.sym("xc", n)
+        y = ca.SX.sym("y", ny)
+        r = ca.SX.sym("r", nr)
+        xn, u, _ = self.step(xc, y, r)
+        jac = ca.Function("controller_jacobians", [xc, y, r],
+                          [ca.jacobian(xn, v) for v in (xc, y, r)]
+                          + [ca.jacobian(u, v) for v in (xc, y, r)])
+        mats = [np.array(m, dtype=float) for m in jac(op.state, op.measurement, op.reference)]
+        nu = len(self.command_names)
+        shapes = [(n, n), (n, ny), (n, nr), (nu, n), (nu, ny), (nu, nr)]
+        A, B, E, C, D, F = (m.reshape(sh) for m, sh in zip(mats, shapes, strict=True))
+        return LinearSystem(
+            A=A, B=B, E=E, C=C, D=D, F=F,
+            state_names=self.state_names,
+            input_names=self.measurement_names,
+            disturbance_names=self.reference_names,
+            output_names=self.command_names,
+            period=self.period,
+        )
+
 
 def check_period(period: float) -> float:
-    """Validate a sampling period in seconds."""
+    """Validate a sampling period in seconds.
+
+    Parameters
+    ----------
+    period : float
+        Sampling period (s), finite and > 0.
+
+    Returns
+    -------
+    float
+    """
     return check_number("period", period, "s", error=ControllerError)
 
 
 def make_controller(
     name: str,
     *,
-    xc: ca.SX,
     y: ca.SX,
-    r: ca.SX,
-    xc_next: Any,
     u: Any,
-    aux: Sequence[Any] = (),
-    x0: Any = None,
     period: float,
     measurement_names: Sequence[str],
     command_names: Sequence[str],
+    xc: ca.SX | None = None,
+    xc_next: Any = None,
+    r: ca.SX | None = None,
+    aux: Sequence[Any] = (),
+    x0: Any = None,
     reference_names: Sequence[str] = (),
     state_names: Sequence[str] = (),
     aux_names: Sequence[str] = (),
     settings: Mapping[str, Any] | None = None,
+    y_op: Any = None,
 ) -> Controller:
     """Wrap symbolic step expressions into a :class:`Controller`.
 
-    ``xc``, ``y`` and ``r`` are the symbolic inputs (SX column vectors, possibly
-    empty); ``xc_next``, ``u`` and ``aux`` are expressions of them.
+    A stateless block (a gain, a saturation) gives only ``y``, ``u`` and the
+    labels; a block with state adds ``xc`` and ``xc_next``; a block with a
+    reference adds ``r``.
+
+    Parameters
+    ----------
+    name : str
+        Short name of the block, e.g. ``"lqr"``.
+    y : casadi.SX
+        Symbolic measurement vector (one entry per ``measurement_names``).
+    u : casadi expression
+        The command, an expression of ``xc``, ``y`` and ``r``.
+    period : float
+        Sampling period (s).
+    measurement_names : sequence of str
+        Labels of ``y``: the outputs of the plant the block is built for.
+    command_names : sequence of str
+        Labels of ``u``.
+    xc : casadi.SX, optional
+        Symbolic controller state; default none (a stateless block).
+    xc_next : casadi expression, optional
+        The next state; required with a nonempty ``xc``.
+    r : casadi.SX, optional
+        Symbolic reference; default none.
+    aux : sequence of casadi expressions
+        Logged internal signals, one per ``aux_names`` entry.
+    x0 : array_like, optional
+        Initial state; default zero.
+    reference_names, state_names, aux_names : sequence of str
+        Labels of ``r``, ``xc`` and ``aux``.
+    settings : mapping, optional
+        Design settings recorded with results.
+    y_op : array_like, optional
+        Measurements at the plant's equilibrium (the operating point of
+        :meth:`Controller.linearize`); default zero.
+
+    Returns
+    -------
+    Controller
     """
+    xc = ca.SX.sym("xc", 0) if xc is None else xc
+    r = ca.SX.sym("r", 0) if r is None else r
+    if xc.numel() and xc_next is None:
+        raise ControllerError(f"controller {name!r}: a block with a state needs xc_next")
     aux_expr = ca.vertcat(*aux) if len(aux) else ca.SX(0, 1)
     step = ca.Function(
         f"{name}_step",
@@ -154,6 +388,7 @@ def make_controller(
         state_names=tuple(state_names),
         aux_names=tuple(aux_names),
         settings=dict(settings or {}),
+        y_op=y_op,
     )
 
 
@@ -163,17 +398,36 @@ def cascade(outer: Controller, inner: Controller, *, name: str | None = None) ->
     Both blocks read the same plant measurements and run at the same period.
     The result's state is ``[outer state, inner state]``, its aux signals are
     ``outer``'s command (as ``"<outer>.<command>"``), then both blocks' aux.
+
+    Parameters
+    ----------
+    outer : Controller
+        The block whose command feeds ``inner``; its commands must carry the
+        labels of ``inner``'s references (e.g. ``"force_demand [N]"``).
+    inner : Controller
+        The block that commands the plant.
+    name : str, optional
+        Name of the cascade; default ``"<outer>_<inner>"``.
+
+    Returns
+    -------
+    Controller
     """
     if outer.measurement_names != inner.measurement_names:
         raise ControllerError(
             f"cannot cascade {outer.name!r} and {inner.name!r}: they were built for "
             "different plants (measurement labels differ)"
         )
-    if len(outer.command_names) != len(inner.reference_names):
+    if plain_labels(outer.command_names) != plain_labels(inner.reference_names):
         raise ControllerError(
             f"cannot cascade {outer.name!r} -> {inner.name!r}: {outer.name!r} commands "
-            f"{len(outer.command_names)} signal(s), {inner.name!r} takes "
-            f"{len(inner.reference_names)} reference(s)"
+            f"{list(outer.command_names)} but {inner.name!r} takes the reference(s) "
+            f"{list(inner.reference_names)}; the labels must match"
+        )
+    if not np.allclose(outer.y_op, inner.y_op, rtol=1e-12, atol=0.0):
+        raise ControllerError(
+            f"cannot cascade {outer.name!r} and {inner.name!r}: their operating points "
+            "(y_op) differ, so they were built for different plants"
         )
     if not np.isclose(outer.period, inner.period, rtol=1e-12, atol=0.0):
         raise ControllerError(
@@ -206,4 +460,5 @@ def cascade(outer: Controller, inner: Controller, *, name: str | None = None) ->
         + tuple(f"{outer.name}.{a}" for a in outer.aux_names)
         + tuple(f"{inner.name}.{a}" for a in inner.aux_names),
         settings={"outer": dict(outer.settings), "inner": dict(inner.settings)},
+        y_op=outer.y_op,
     )

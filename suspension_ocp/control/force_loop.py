@@ -304,4 +304,5 @@ def force_loop(
             "static_force": f0,
             "actuator": a.to_dict(),
         },
+        y_op=plant.y_eq,
     )

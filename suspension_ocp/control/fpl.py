@@ -20,14 +20,14 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError
-from ..labels import plain_labels
+from ..labels import FORCE_DEMAND, SATURATED, plain_labels, strip_unit
 from ..models.plant import Plant
 from .base import Controller, make_controller
 
 __all__ = ["fpl", "FPL_AUX"]
 
 FPL_AUX = ("z_sd [m]", "position_error [m]", "F_pid [N]", "F_lqg [N]", "Kp [N/m]",
-           "Ki [N/(m s)]", "Kd [N s/m]", "saturated [-]")
+           "Ki [N/(m s)]", "Kd [N s/m]", SATURATED)
 """Aux signals of the FPL block."""
 
 
@@ -38,6 +38,7 @@ def fpl(
     impedance: Controller,
     position: Controller,
     force_limit: float,
+    measured: str = "body_displacement",
     washout_frequency: float | None = None,
     name: str = "fpl",
 ) -> Controller:
@@ -57,6 +58,11 @@ def fpl(
         ``Kp, Ki, Kd`` and contain ``saturated``.
     force_limit : float
         Clip of the total demand (N): the actuator's incremental authority.
+    measured : str
+        The plant output the position block controls (a displacement in m),
+        default ``"body_displacement"``; it must be the one output the position
+        block reads (checked on the block's CasADi graph), because the washout
+        filters it on the way in.
     washout_frequency : float, optional
         Corner (Hz) of a first-order high-pass applied to the position signal
         before the position loop. An inertial body displacement comes from
@@ -64,6 +70,7 @@ def fpl(
         without it the loop holds the body against the road's long waves
         (f0 = 0.01 Hz) and turns them into suspension travel. None: no filter.
     name : str
+        Controller name.
 
     Returns
     -------
@@ -89,15 +96,22 @@ def fpl(
     aux_pos = list(plain_labels(position.aux_names))
     try:
         i_gains = [aux_pos.index(k) for k in ("Kp", "Ki", "Kd")]
-        i_sat = aux_pos.index("saturated")
+        i_sat = aux_pos.index(strip_unit(SATURATED))
     except ValueError:
         raise ControllerError(
-            "the position block's aux must hold Kp, Ki, Kd and saturated (fuzzy_pid_controller)"
+            "the position block's aux must hold Kp, Ki, Kd and saturated (fuzzy_pid)"
         ) from None
-    measured = position.settings.get("measured")
-    if measured is None:
-        raise ControllerError("the position block's settings must name its 'measured' output")
-    i_pos = plant.output_index(measured)
+    try:
+        i_pos = plant.output_index(measured)
+    except ValueError as exc:
+        raise ControllerError(f"measured: {exc}") from None
+    read = _outputs_read(position)
+    if read != [i_pos]:
+        names = [plant.output_names[i] for i in read]
+        raise ControllerError(
+            f"measured={measured!r}, but the position block {position.name!r} reads "
+            f"{names}; pass measured= the output the position block controls"
+        )
     if washout_frequency is not None and not (np.isfinite(washout_frequency)
                                               and washout_frequency > 0):
         raise ControllerError(
@@ -127,14 +141,13 @@ def fpl(
         name,
         xc=ca.vertcat(xi, xp, xl, xw),
         y=y,
-        r=ca.SX.sym("r", 0),
         xc_next=ca.vertcat(xi_next, xp_next, xl_next, xw_next),
         u=demand,
         aux=[z_sd, error, f_pid, f_lqg, *[aux_p[i] for i in i_gains], saturated],
         x0=np.concatenate([impedance.x0, position.x0, lqg.x0, np.zeros(xw.numel())]),
         period=lqg.period,
         measurement_names=plant.output_names,
-        command_names=("force_demand [N]",),
+        command_names=(FORCE_DEMAND,),
         state_names=tuple(f"impedance.{s}" for s in impedance.state_names)
         + tuple(f"position.{s}" for s in position.state_names)
         + tuple(f"lqg.{s}" for s in lqg.state_names)
@@ -142,5 +155,17 @@ def fpl(
         aux_names=FPL_AUX,
         settings={"lqg": dict(lqg.settings), "impedance": dict(impedance.settings),
                   "position": dict(position.settings), "force_limit": float(force_limit),
-                  "washout_frequency_hz": washout_frequency},
+                  "washout_frequency_hz": washout_frequency,
+                  "measured": plant.output_names[i_pos]},
+        y_op=plant.y_eq,
     )
+
+
+def _outputs_read(block: Controller) -> list[int]:
+    """Indices of the measurements a block's step depends on (structural sparsity)."""
+    xc = ca.SX.sym("xc", block.n_states)
+    y = ca.SX.sym("y", len(block.measurement_names))
+    r = ca.SX.sym("r", len(block.reference_names))
+    xn, u, _ = block.step(xc, y, r)
+    sp = ca.jacobian(ca.vertcat(xn, u), y).sparsity()
+    return sorted(set(sp.get_col()))

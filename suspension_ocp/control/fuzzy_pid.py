@@ -45,7 +45,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError, ParameterError
-from ..labels import strip_unit
+from ..labels import FORCE_DEMAND, SATURATED, strip_unit
 from ..models.plant import Plant
 from ..params import ParamsBase, quantity
 from .base import Controller, check_period, make_controller
@@ -63,13 +63,13 @@ __all__ = [
     "FUZZY_PID_STATES",
     "FUZZY_PID_AUX",
     "fuzzy_pid_step",
-    "fuzzy_pid_controller",
+    "fuzzy_pid",
 ]
 
 FUZZY_PID_STATES = ("integral_error [m s]", "previous_error [m]", "error_rate [m/s]")
 """Controller state: integral of e, e at the previous sample, filtered de/dt."""
 
-FUZZY_PID_AUX = ("Kp [N/m]", "Ki [N/(m s)]", "Kd [N s/m]", "saturated [-]")
+FUZZY_PID_AUX = ("Kp [N/m]", "Ki [N/(m s)]", "Kd [N s/m]", SATURATED)
 """Logged signals: the gains (41) in use and the saturation flag (1 when limited)."""
 
 _DESIGN = (
@@ -280,7 +280,7 @@ def fuzzy_pid_step(
     )
 
 
-def fuzzy_pid_controller(
+def fuzzy_pid(
     plant: Plant,
     gains: FuzzyPIDGains | None = None,
     *,
@@ -316,7 +316,7 @@ def fuzzy_pid_controller(
     Controller
         Command name: the plant's input if it is a single force in N
         (``actuator_force [N]`` on the ideal quarter car), else
-        ``desired_force [N]`` (for cascading into a force loop).
+        ``force_demand [N]`` (for cascading into a force loop).
     """
     gains = FuzzyPIDGains.default() if gains is None else _check_gains(gains)
     period = check_period(period)
@@ -341,7 +341,7 @@ def fuzzy_pid_controller(
     if len(plant.input_names) == 1 and plant.input_names[0].endswith("[N]"):
         command_names = tuple(plant.input_names)
     else:
-        command_names = ("desired_force [N]",)
+        command_names = (FORCE_DEMAND,)
     return make_controller(
         "fuzzy_pid",
         xc=xc,
@@ -364,4 +364,5 @@ def fuzzy_pid_controller(
             "n_output_points": int(n_output_points),
             "anti_windup": "conditional integration",
         },
+        y_op=plant.y_eq,
     )

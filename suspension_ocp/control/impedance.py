@@ -45,7 +45,7 @@ __all__ = [
     "impedance_transfer",
     "impedance_magnitude",
     "impedance_filter",
-    "impedance_controller",
+    "impedance",
     "select_impedance",
     "passive_body_mode_hz",
 ]
@@ -186,7 +186,7 @@ def impedance_filter(params: ImpedanceParams, *, period: float) -> ca.Function:
     )
 
 
-def impedance_controller(
+def impedance(
     plant: Plant,
     params: ImpedanceParams,
     *,
@@ -221,8 +221,7 @@ def impedance_controller(
             f"input: plant {plant.name!r} has no output {input!r}; valid outputs are: {valid}"
         ) from None
     filt = impedance_filter(params, period=period)
-    w0 = np.zeros(len(plant.disturbance_names))
-    y_eq = np.array(plant.outputs(plant.x_eq, plant.u_eq, w0), dtype=float).ravel()
+    y_eq = plant.y_eq
     xc = ca.SX.sym("xc", 2)
     y = ca.SX.sym("y", len(plant.output_names))
     f_dl = y[i] - y_eq[i]
@@ -231,7 +230,6 @@ def impedance_controller(
         "impedance",
         xc=xc,
         y=y,
-        r=ca.SX.sym("r", 0),
         xc_next=x_next,
         u=z_sd,
         aux=[f_dl],
@@ -242,6 +240,7 @@ def impedance_controller(
         state_names=("z_sd [m]", "dz_sd [m/s]"),
         aux_names=(f"impedance_input.{plant.output_names[i]}",),
         settings={"impedance": params.to_dict(), "input": plant.output_names[i]},
+        y_op=y_eq,
     )
 
 

@@ -23,13 +23,13 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError
-from ..labels import strip_unit
+from ..labels import FORCE_DEMAND, SATURATED, strip_unit
 from ..models.plant import Plant
 from ..synthesis.kalman import DiscreteKalmanResult
 from ..synthesis.lqr import LQRResult
 from .base import Controller, check_period, make_controller
 
-__all__ = ["STATE_OUTPUTS", "FORCE_DEMAND", "state_feedback", "lqg"]
+__all__ = ["STATE_OUTPUTS", "state_feedback", "lqg"]
 
 STATE_OUTPUTS = (
     "suspension_deflection",
@@ -39,8 +39,6 @@ STATE_OUTPUTS = (
 )
 """Plant outputs that equal the state (3) of the quarter car, in state order."""
 
-FORCE_DEMAND = "force_demand [N]"
-"""Command label of the state-feedback controllers."""
 
 
 def state_feedback(
@@ -86,22 +84,20 @@ def state_feedback(
             f"got {gain.shape}"
         )
     limit = _force_limit(force_limit)
-    y_eq = _output_equilibrium(plant)
+    y_eq = plant.y_eq
     y = ca.SX.sym("y", len(plant.output_names))
     x = ca.vertcat(*[y[i] - y_eq[i] for i in idx])
     demand = -ca.mtimes(ca.DM(gain), x)
     return make_controller(
         name,
-        xc=ca.SX.sym("xc", 0),
         y=y,
-        r=ca.SX.sym("r", 0),
-        xc_next=ca.SX(0, 1),
         u=_saturate(demand, limit),
         aux=[demand, _saturated(demand, limit)],
         period=period,
         measurement_names=plant.output_names,
         command_names=(FORCE_DEMAND,),
-        aux_names=("force_demand_unsaturated [N]", "saturated [-]"),
+        aux_names=("force_demand_unsaturated [N]", SATURATED),
+        y_op=y_eq,
         settings={
             "K": gain.tolist(),
             "state_outputs": [plant.output_names[i] for i in idx],
@@ -197,7 +193,7 @@ def lqg(
             f"lqr_result.K must have shape (1, {n}); got {K.shape}"
         )
     limit = _force_limit(force_limit)
-    y_eq = _output_equilibrium(plant)
+    y_eq = plant.y_eq
     Ad, Bd = ca.DM(kalman_result.Ad), ca.DM(kalman_result.Bd)
     C, D, L = ca.DM(kalman_result.C), ca.DM(kalman_result.D), ca.DM(kalman_result.L)
 
@@ -216,7 +212,6 @@ def lqg(
         name,
         xc=xc,
         y=y,
-        r=ca.SX.sym("r", 0),
         xc_next=xf,
         u=u,
         aux=[demand, _saturated(demand, limit), xf],
@@ -225,8 +220,9 @@ def lqg(
         measurement_names=plant.output_names,
         command_names=(FORCE_DEMAND,),
         state_names=tuple(f"x_hat.{s}" for s in states),
-        aux_names=("force_demand_unsaturated [N]", "saturated [-]")
+        aux_names=("force_demand_unsaturated [N]", SATURATED)
         + tuple(f"x_hat.{s}" for s in states),
+        y_op=y_eq,
         settings={
             "K": K.tolist(),
             "L": np.asarray(kalman_result.L).tolist(),
@@ -288,7 +284,3 @@ def _saturated(u: ca.SX, limit: float | None) -> ca.SX:
     """1.0 while the demand exceeds the force limit, else 0.0."""
     return ca.SX(0.0) if limit is None else ca.if_else(ca.fabs(u) > limit, 1.0, 0.0)
 
-
-def _output_equilibrium(plant: Plant) -> np.ndarray:
-    w0 = np.zeros(len(plant.disturbance_names))
-    return np.array(plant.outputs(plant.x_eq, plant.u_eq, w0), dtype=float).ravel()

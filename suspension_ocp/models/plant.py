@@ -92,6 +92,12 @@ class Plant:
         """Number of actuator inputs."""
         return len(self.input_names)
 
+    @property
+    def y_eq(self) -> np.ndarray:
+        """Outputs at the equilibrium ``(x_eq, u_eq)`` on a flat road (output units)."""
+        w0 = np.zeros(len(self.disturbance_names))
+        return np.array(self.outputs(self.x_eq, self.u_eq, w0), dtype=float).ravel()
+
     def output_index(self, name: str) -> int:
         """Index of an output by label, with or without its unit."""
         return label_index(self.output_names, name, "output")

@@ -107,6 +107,7 @@ def _step_demand(plant: Any, *, level: float, t_on: float, period: float) -> Any
         command_names=("force_demand [N]",),
         state_names=("clock [s]",),
         settings={"level [N]": level, "step_time [s]": t_on},
+        y_op=plant.y_eq,
     )
 
 

@@ -30,6 +30,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ..control.base import Controller, cascade
+from ..control.passive import ideal_force as ideal_force_block
 from ..control.passive import passive
 from ..control.state_feedback import lqg, state_feedback
 from ..exceptions import ControllerError
@@ -133,8 +134,8 @@ at the same corner, since a high-passed signal has no DC for it to remove.
 def _fpl_outer(plant: Plant, vehicle: VehicleParams, speed: float, road_class: str,
                period: float) -> Controller:
     from ..control.fpl import fpl
-    from ..control.fuzzy_pid import FuzzyPIDGains, fuzzy_pid_controller
-    from ..control.impedance import ImpedanceParams, impedance_controller
+    from ..control.fuzzy_pid import FuzzyPIDGains, fuzzy_pid
+    from ..control.impedance import ImpedanceParams, impedance
 
     g = FPL_POSITION_GAINS
     gains = dataclasses.replace(
@@ -147,8 +148,8 @@ def _fpl_outer(plant: Plant, vehicle: VehicleParams, speed: float, road_class: s
     return fpl(
         plant,
         lqg=_lqg_outer(plant, vehicle, speed, road_class, period),
-        impedance=impedance_controller(plant, ImpedanceParams.default(), period=period),
-        position=fuzzy_pid_controller(plant, gains, period=period, measured="body_displacement"),
+        impedance=impedance(plant, ImpedanceParams.default(), period=period),
+        position=fuzzy_pid(plant, gains, period=period, measured="body_displacement"),
         force_limit=DEFAULT_FORCE_AUTHORITY,
         washout_frequency=FPL_WASHOUT_HZ,
     )
@@ -175,7 +176,8 @@ def _active(name: str):
         if ideal_force:
             # Same output labels for every tire model: the controller carries over.
             plant = qc if tire == "linear" else quarter_car(vehicle, tire=tire)
-            return Design(name, plant, margin_ctrl, IDEAL_PERIOD, margin_plant, margin_ctrl,
+            ctrl = cascade(margin_ctrl, ideal_force_block(plant, period=IDEAL_PERIOD), name=name)
+            return Design(name, plant, ctrl, IDEAL_PERIOD, margin_plant, margin_ctrl,
                           notes=(f"{name} on an ideal force actuator",))
         from ..control.force_loop import force_loop
         from ..models.coupled import hydraulic_quarter_car, recommended_step

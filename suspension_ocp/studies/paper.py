@@ -30,7 +30,7 @@ from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
 from .designs import DESIGNS, build_design
 
-__all__ = ["StudySettings", "PAPER_TABLE5", "run_paper_study", "run_case", "design_scores"]
+__all__ = ["StudySettings", "PAPER_TABLE5", "run_paper_study", "run_paper_case", "design_scores"]
 
 INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
 """The three indicators of Table 5."""
@@ -113,7 +113,7 @@ def design_scores(road: Any, *, names: Iterable[str] = ("passive", "lqr", "lqg",
     return bound, scores
 
 
-def run_case(name: str, road_name: str, *, speed: float, settings: StudySettings) -> Any:
+def run_paper_case(name: str, road_name: str, *, speed: float, settings: StudySettings) -> Any:
     """Simulate one design on one road ("iso-c" or "bump") at ``speed`` (m/s)."""
     design = build_design(name, speed=speed, road_class=settings.road_class)
     if road_name == "bump":
@@ -169,7 +169,8 @@ def run_paper_study(
         for name in names:
             _say(progress, f"[study] {LABELS.get(name, name)} on {road_name} at "
                            f"{settings.speed:g} m/s ...")
-            _, road, result = run_case(name, road_name, speed=settings.speed, settings=settings)
+            _, road, result = run_paper_case(name, road_name, speed=settings.speed,
+                                             settings=settings)
             roads[road_name] = road
             runs[road_name][name] = result
             table[road_name][name] = dict(result.metrics)
@@ -178,7 +179,7 @@ def run_paper_study(
     for kmh in settings.sweep_speeds_kmh:
         for name in names:
             _say(progress, f"[study] {LABELS.get(name, name)} on iso-c at {kmh:g} km/h ...")
-            _, _, result = run_case(name, "iso-c", speed=kmh / 3.6, settings=settings)
+            _, _, result = run_paper_case(name, "iso-c", speed=kmh / 3.6, settings=settings)
             for k in INDICATORS:
                 sweep[name][k].append(result.metrics[k])
 

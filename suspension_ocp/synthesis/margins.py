@@ -61,14 +61,14 @@ import numpy as np
 import scipy.optimize as sopt
 
 from ..exceptions import ControllerError, SuspensionOCPError
-from ..labels import strip_unit
 from ..models.linear import LinearSystem
 from ..params import VehicleParams
+from ..validation import check_number
+from .closed_loop import loop_transfer
 
 __all__ = [
     "Margins",
     "loop_margins",
-    "loop_transfer",
     "margin_check",
     "MarginRow",
     "MarginTable",
@@ -92,8 +92,9 @@ class Margins:
     phase_margin_deg : float
         Smallest phase rotation (lag or lead) that destabilises the loop, from
         the gain crossovers (deg); ``inf`` if ``|L| < 1`` everywhere.
-    delay_margin_s : float
-        Smallest input delay that destabilises the loop (s); 0 if unstable.
+    delay_margin_ms : float
+        Smallest input delay that destabilises the loop (ms: the unit of every
+        delay margin of the package, bounds and CLI included); 0 if unstable.
     disk_margin : float
         Symmetric disk margin ``alpha = 2 / ||S - T||_inf``.
     disk_gain_margin_db : float
@@ -102,9 +103,13 @@ class Margins:
         Disk-based phase margin ``2 atan(alpha / 2)`` (deg).
     sensitivity_peak : float
         ``Ms = max |S(jw)|``.
-    upper_gain_frequency, lower_gain_frequency, phase_crossover_frequency,
+    upper_gain_frequency, lower_gain_frequency : float
+        Phase-crossover frequencies (rad/s, where ``L`` is real and negative) at
+        which the upper and lower gain margins are attained (NaN if none).
+    gain_crossover_frequency : float
+        Gain-crossover frequency (rad/s, ``|L| = 1``) of the phase margin (NaN if none).
     sensitivity_peak_frequency, disk_frequency : float
-        Frequencies (rad/s) where those margins are attained (NaN if none).
+        Frequencies (rad/s) of ``Ms`` and of the disk margin.
     closed_loop_stable : bool
         Whether the nominal closed loop is stable (margins are meaningful only then).
     closed_loop_poles : ndarray
@@ -112,26 +117,26 @@ class Margins:
     period : float or None
         Sampling period (s) of a discrete loop; ``None`` for continuous time.
     loop : str
-        Where the loop is broken.
+        Where the loop is broken, and on which plant.
     """
 
     gain_margin_upper_db: float
     gain_margin_lower_db: float
     phase_margin_deg: float
-    delay_margin_s: float
+    delay_margin_ms: float
     disk_margin: float
     disk_gain_margin_db: float
     disk_phase_margin_deg: float
     sensitivity_peak: float
     upper_gain_frequency: float
     lower_gain_frequency: float
-    phase_crossover_frequency: float
+    gain_crossover_frequency: float
     sensitivity_peak_frequency: float
     disk_frequency: float
     closed_loop_stable: bool
     closed_loop_poles: np.ndarray
     period: float | None = None
-    loop: str = "actuator force input"
+    loop: str = "plant input"
 
     def as_dict(self) -> dict[str, Any]:
         """Scalar fields as a plain dict (no pole array)."""
@@ -148,8 +153,8 @@ class Margins:
             f"  gain margin        {self.gain_margin_lower_db:+8.2f} dB / "
             f"{self.gain_margin_upper_db:+8.2f} dB",
             f"  phase margin       {self.phase_margin_deg:8.2f} deg at "
-            f"{self.phase_crossover_frequency:.4g} rad/s",
-            f"  delay margin       {self.delay_margin_s * 1e3:8.3f} ms",
+            f"{self.gain_crossover_frequency:.4g} rad/s",
+            f"  delay margin       {self.delay_margin_ms:8.3f} ms",
             f"  sensitivity peak   {self.sensitivity_peak:8.3f} at "
             f"{self.sensitivity_peak_frequency:.4g} rad/s",
             f"  disk margin        {self.disk_margin:8.3f} (+/-{self.disk_gain_margin_db:.2f} dB, "
@@ -189,170 +194,8 @@ class _Loop:
         return self.A - self.B @ self.C / (1.0 + self.D)
 
 
-def _as_matrix(name: str, value: Any, shape: tuple[int, int] | None = None) -> np.ndarray:
-    arr = np.atleast_2d(np.asarray(value, dtype=float))
-    if shape is not None and arr.shape != shape:
-        raise ControllerError(f"{name} must have shape {shape}; got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ControllerError(f"{name} must be finite; it contains NaN or inf")
-    return arr
-
-
-def _zoh(plant: LinearSystem, period: float) -> tuple[np.ndarray, np.ndarray]:
-    d = plant.discretize(period)
-    return d.A, d.B
-
-
-def _check_period(period: Any) -> float | None:
-    if period is None:
-        return None
-    if isinstance(period, bool) or not isinstance(period, (int, float)) or not (
-        math.isfinite(period) and period > 0
-    ):
-        raise ControllerError(f"period must be a finite number of seconds > 0 or None; got "
-                              f"{period!r}")
-    return float(period)
-
-
-def _controller_matrices(
-    plant: LinearSystem,
-    controller: Any,
-    period: float | None,
-    measurements: Sequence[str] | None,
-) -> tuple[str, Any, float | None, list[int] | None]:
-    """Classify the controller: ("static", K) or ("dynamic", (Ac, Bc, Cc, Dc)) and the period."""
-    from ..control.base import Controller
-
-    if isinstance(controller, Controller):
-        import casadi as ca
-
-        if period is not None and abs(period - controller.period) > 1e-12 * controller.period:
-            raise ControllerError(
-                f"period = {period} s differs from the controller's period "
-                f"{controller.period} s; omit period"
-            )
-        names = [strip_unit(n) for n in controller.measurement_names]
-        idx = [plant.output_index(n) for n in names]
-        if len(controller.command_names) != 1:
-            raise ControllerError(
-                f"controller {controller.name!r} must have one command (the force); got "
-                f"{len(controller.command_names)}"
-            )
-        xc = ca.SX.sym("xc", controller.n_states)
-        y = ca.SX.sym("y", len(names))
-        r = ca.SX.sym("r", len(controller.reference_names))
-        xn, u, _ = controller.step(xc, y, r)
-        jac = ca.Function(
-            "controller_jacobians",
-            [xc, y, r],
-            [ca.jacobian(xn, xc), ca.jacobian(xn, y), ca.jacobian(u, xc), ca.jacobian(u, y)],
-        )
-        mats = [np.array(m, dtype=float).reshape(s) for m, s in zip(
-            jac(controller.x0, np.zeros(len(names)), np.zeros(len(controller.reference_names))),
-            [(controller.n_states,) * 2, (controller.n_states, len(names)),
-             (1, controller.n_states), (1, len(names))], strict=True)]
-        return "dynamic", tuple(mats), controller.period, idx
-    if isinstance(controller, LinearSystem):
-        idx = [plant.output_index(n) for n in controller.input_names]
-        if len(controller.output_names) != 1:
-            raise ControllerError(
-                f"the controller must have one output (the force); got "
-                f"{len(controller.output_names)}"
-            )
-        return "dynamic", (controller.A, controller.B, controller.C, controller.D), period, idx
-    if isinstance(controller, tuple) and len(controller) == 4:
-        Ac, Bc, Cc, Dc = (np.atleast_2d(np.asarray(m, dtype=float)) for m in controller)
-        n_y = Bc.shape[1] if Bc.size else Dc.shape[1]
-        if measurements is not None:
-            idx = [plant.output_index(n) for n in measurements]
-        elif n_y == len(plant.output_names):
-            idx = list(range(n_y))
-        else:
-            raise ControllerError(
-                f"the controller reads {n_y} signals but the plant has "
-                f"{len(plant.output_names)} outputs; pass measurements=[...] naming them"
-            )
-        if len(idx) != n_y:
-            raise ControllerError(
-                f"measurements names {len(idx)} outputs but the controller reads {n_y}"
-            )
-        nc = Ac.shape[0] if Ac.size else 0
-        Ac = Ac.reshape(nc, nc)
-        return "dynamic", (Ac, Bc.reshape(nc, n_y), Cc.reshape(1, nc), Dc.reshape(1, n_y)), \
-            period, idx
-    K = np.asarray(controller, dtype=float)
-    K = K.reshape(1, -1) if K.ndim == 1 else K
-    if K.shape != (1, plant.n_states):
-        raise ControllerError(
-            f"controller must be a state-feedback gain of shape (1, {plant.n_states}) "
-            f"(u = -K x), a LinearSystem, an (A, B, C, D) tuple or a Controller; got an "
-            f"array of shape {K.shape}"
-        )
-    return "static", _as_matrix("K", K), period, None
-
-
-def loop_transfer(
-    plant: LinearSystem,
-    controller: Any,
-    *,
-    period: float | None = None,
-    measurements: Sequence[str] | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float | None]:
-    """State-space ``(A, B, C, D, period)`` of the loop transfer ``L`` at the actuator input.
-
-    ``L = -C(s) G_yu(s)`` (negative-feedback convention), see the module
-    docstring; arguments as in :func:`loop_margins`. ``period`` is the loop's
-    sampling period (``None``: continuous).
-    """
-    loop = _build_loop(plant, controller, _check_period(period), measurements)
-    return loop.A, loop.B, loop.C, np.array([[loop.D]]), loop.period
-
-
-def _build_loop(
-    plant: LinearSystem,
-    controller: Any,
-    period: float | None,
-    measurements: Sequence[str] | None,
-) -> _Loop:
-    if not isinstance(plant, LinearSystem):
-        raise SuspensionOCPError(
-            f"plant must be a LinearSystem (plant.linearize()); got {type(plant).__name__}"
-        )
-    if len(plant.input_names) != 1:
-        raise ControllerError(
-            f"loop_margins breaks a single-input loop; the plant has {len(plant.input_names)} "
-            "inputs"
-        )
-    kind, data, period, idx = _controller_matrices(plant, controller, period, measurements)
-    A, B = plant.A, plant.B
-    if kind == "static":
-        if period is not None:
-            A, B = _zoh(plant, period)
-        return _Loop(A, B, data, 0.0, period)
-    Ac, Bc, Cc, Dc = (np.asarray(m, dtype=float) for m in data)
-    Dc = Dc.reshape(1, -1)
-    nc, n_y = (Ac.shape[0] if Ac.size else 0), Dc.shape[1]
-    Ac, Bc, Cc = Ac.reshape(nc, nc), Bc.reshape(nc, n_y), Cc.reshape(1, nc)
-    for name, M in (("A", Ac), ("B", Bc), ("C", Cc), ("D", Dc)):
-        if not np.all(np.isfinite(M)):
-            raise ControllerError(f"controller {name} must be finite; it contains NaN or inf")
-    Cm, Dm = plant.C[idx], plant.D[idx]
-    if period is not None:
-        A, B = _zoh(plant, period)
-        if np.any(Bc @ Dm) or np.any(Dc @ Dm):
-            # a measurement with force feedthrough is taken with the previous
-            # command (as in the simulator): extra state u_{k-1}
-            n = A.shape[0]
-            A = np.block([[A, np.zeros((n, 1))], [np.zeros((1, n + 1))]])
-            B = np.vstack([B, np.ones((1, 1))])
-            Cm = np.hstack([Cm, Dm])
-            Dm = np.zeros_like(Dm)
-    n = A.shape[0]
-    AL = np.block([[A, np.zeros((n, nc))], [Bc @ Cm, Ac]])
-    BL = np.vstack([B, Bc @ Dm])
-    CL = -np.hstack([Dc @ Cm, Cc])
-    DL = float(-(Dc @ Dm)[0, 0])
-    return _Loop(AL, BL, CL, DL, period)
+def _loop_from(L: LinearSystem) -> _Loop:
+    return _Loop(np.asarray(L.A), np.asarray(L.B), np.asarray(L.C), float(L.D[0, 0]), L.period)
 
 
 # --------------------------------------------------------------------- margins
@@ -421,38 +264,41 @@ def loop_margins(
     period: float | None = None,
     frequencies: Sequence[float] | np.ndarray | None = None,
     measurements: Sequence[str] | None = None,
+    loop: str | None = None,
 ) -> Margins:
-    """Gain, phase, delay and disk margins and ``Ms`` at the actuator input.
+    """Gain, phase, delay and disk margins and ``Ms`` with the loop broken at the plant input.
 
     Parameters
     ----------
     plant : LinearSystem
-        Linearised plant (one force input), e.g. ``quarter_car().linearize()``.
-    controller : array_like, LinearSystem, tuple or Controller
-        * a static full-state gain ``K`` of shape (1, n_states), ``u = -K x``;
-        * a ``LinearSystem`` from plant outputs (its ``input_names`` name them)
-          to the force;
-        * a tuple ``(A, B, C, D)`` from plant outputs (all, or those in
-          ``measurements``) to the force, ``u = C xc + D y``;
-        * a :class:`~suspension_ocp.control.base.Controller`, linearised about
-          its ``x0`` (discrete at its own period; its measurement is the
-          plant's output vector).
-        Dynamic controllers are continuous unless ``period`` is given.
+        Linearised continuous-time plant with one input, e.g.
+        ``quarter_car().linearize()`` (broken at the force) or the hydraulic
+        plant linearised at its operating point (broken at the spool command).
+    controller : LinearSystem, array_like or tuple
+        A linear controller (see
+        :func:`~suspension_ocp.synthesis.closed_loop.as_linear_controller`):
+        a ``LinearSystem`` from plant outputs to the plant input, continuous or
+        discrete (``Controller.linearize()``, at its operating point); a static
+        full-state gain ``K``, ``u = -K x``; or an ``(A, B, C, D)`` tuple.
     period : float, optional
-        Sampling period (s) of a discrete controller (or of a sampled static
-        gain). The plant is discretised with a zero-order hold at this period.
+        Sampling period (s) of a static gain or a tuple controller; the plant
+        is then discretised with a zero-order hold.
     frequencies : array_like, optional
         Sweep grid (rad/s); default: 4000 log-spaced points spanning the loop's
         poles (up to the Nyquist frequency for discrete loops).
     measurements : sequence of str, optional
         Plant outputs read by an ``(A, B, C, D)`` controller.
+    loop : str, optional
+        Where the loop is broken and on which plant, for the summary; default
+        the plant's input label.
 
     Returns
     -------
     Margins
     """
-    period = _check_period(period)
-    loop = _build_loop(plant, controller, period, measurements)
+    L_sys = loop_transfer(plant, controller, period=period, measurements=measurements)
+    where = loop or f"input {plant.input_names[0]}"
+    loop = _loop_from(L_sys)
     A_cl = loop.closed_loop()
     poles = np.linalg.eigvals(A_cl)
     stable = bool(np.all(np.abs(poles) < 1.0) if loop.period is not None
@@ -535,19 +381,20 @@ def loop_margins(
         gain_margin_upper_db=gm_up,
         gain_margin_lower_db=gm_lo,
         phase_margin_deg=pm,
-        delay_margin_s=delay,
+        delay_margin_ms=1e3 * delay,
         disk_margin=alpha,
         disk_gain_margin_db=dgm,
         disk_phase_margin_deg=dpm,
         sensitivity_peak=ms,
         upper_gain_frequency=w_hi,
         lower_gain_frequency=w_lo,
-        phase_crossover_frequency=w_pm,
+        gain_crossover_frequency=w_pm,
         sensitivity_peak_frequency=w_ms,
         disk_frequency=w_st,
         closed_loop_stable=stable,
         closed_loop_poles=np.sort_complex(poles),
         period=loop.period,
+        loop=where,
     )
 
 
@@ -556,7 +403,7 @@ def margin_check(
     *,
     min_gain_margin_db: float | None,
     min_phase_margin_deg: float | None,
-    min_delay_margin_s: float | None,
+    min_delay_margin_ms: float | None,
     max_sensitivity_peak: float | None = None,
 ) -> list[str]:
     """Violations of margin requirements, one message per violated margin.
@@ -564,26 +411,42 @@ def margin_check(
     Parameters
     ----------
     margins : Margins
+        From :func:`loop_margins`.
     min_gain_margin_db : float or None
-        Required gain margin (dB, > 0) both ways: the upper margin must be at
+        Required gain margin (dB, >= 0) both ways: the upper margin must be at
         least this and the lower at most its negative. ``None`` skips the check.
     min_phase_margin_deg : float or None
-        Required phase margin (deg).
-    min_delay_margin_s : float or None
-        Required delay margin (s).
+        Required phase margin (deg, >= 0).
+    min_delay_margin_ms : float or None
+        Required delay margin (ms, >= 0).
     max_sensitivity_peak : float or None
-        Largest acceptable ``Ms``.
+        Largest acceptable ``Ms`` (>= 1).
 
     Returns
     -------
     list of str
         Empty when every requirement holds. Each message names the margin, its
         value and its bound.
+
+    Raises
+    ------
+    SuspensionOCPError
+        For a bound that is not a finite number in its range (a NaN bound would
+        otherwise pass every check).
     """
     if not isinstance(margins, Margins):
         raise SuspensionOCPError(
             f"margins must be a Margins (from loop_margins); got {type(margins).__name__}"
         )
+    for name, value, unit, lo in (
+        ("min_gain_margin_db", min_gain_margin_db, "dB", 0.0),
+        ("min_phase_margin_deg", min_phase_margin_deg, "deg", 0.0),
+        ("min_delay_margin_ms", min_delay_margin_ms, "ms", 0.0),
+        ("max_sensitivity_peak", max_sensitivity_peak, "", 1.0),
+    ):
+        if value is not None:
+            check_number(name, value, unit, minimum=lo, strict=False,
+                         fix="pass a finite bound, or None to skip the check")
     out = []
     if not margins.closed_loop_stable:
         worst = max(margins.closed_loop_poles, key=lambda p: abs(p) if margins.period else p.real)
@@ -605,10 +468,10 @@ def margin_check(
             f"phase margin {margins.phase_margin_deg:.3g} deg is below the required "
             f"{min_phase_margin_deg:g} deg"
         )
-    if min_delay_margin_s is not None and margins.delay_margin_s < min_delay_margin_s:
+    if min_delay_margin_ms is not None and margins.delay_margin_ms < min_delay_margin_ms:
         out.append(
-            f"delay margin {margins.delay_margin_s * 1e3:.4g} ms is below the required "
-            f"{min_delay_margin_s * 1e3:g} ms"
+            f"delay margin {margins.delay_margin_ms:.4g} ms is below the required "
+            f"{min_delay_margin_ms:g} ms"
         )
     if max_sensitivity_peak is not None and margins.sensitivity_peak > max_sensitivity_peak:
         out.append(
@@ -646,7 +509,7 @@ class MarginTable:
         "gain_margin_lower_db",
         "gain_margin_upper_db",
         "phase_margin_deg",
-        "delay_margin_s",
+        "delay_margin_ms",
         "disk_margin",
         "sensitivity_peak",
     )
@@ -658,7 +521,7 @@ class MarginTable:
             "gain_margin_lower_db": max(x.gain_margin_lower_db for x in m),
             "gain_margin_upper_db": min(x.gain_margin_upper_db for x in m),
             "phase_margin_deg": min(x.phase_margin_deg for x in m),
-            "delay_margin_s": min(x.delay_margin_s for x in m),
+            "delay_margin_ms": min(x.delay_margin_ms for x in m),
             "disk_margin": min(x.disk_margin for x in m),
             "sensitivity_peak": max(x.sensitivity_peak for x in m),
             "all_stable": float(all(x.closed_loop_stable for x in m)),
@@ -671,7 +534,7 @@ class MarginTable:
             w = csv.writer(fh)
             w.writerow(["sprung_mass_factor", "sprung_mass [kg]", "speed [m/s]", "stable",
                         "gain_margin_lower [dB]", "gain_margin_upper [dB]",
-                        "phase_margin [deg]", "delay_margin [s]", "disk_margin",
+                        "phase_margin [deg]", "delay_margin [ms]", "disk_margin",
                         "sensitivity_peak"])
             for r in self.rows:
                 m = r.margins
@@ -688,7 +551,7 @@ class MarginTable:
             lines.append(
                 f"{r.sprung_mass_factor:>10.3g}{r.speed:>9.3g}{m.gain_margin_lower_db:>10.2f}"
                 f"{m.gain_margin_upper_db:>10.2f}{m.phase_margin_deg:>10.2f}"
-                f"{m.delay_margin_s * 1e3:>10.3f}{m.disk_margin:>8.3f}{m.sensitivity_peak:>8.3f}"
+                f"{m.delay_margin_ms:>10.3f}{m.disk_margin:>8.3f}{m.sensitivity_peak:>8.3f}"
                 + ("" if m.closed_loop_stable else "  UNSTABLE")
             )
         return "\n".join(lines)

@@ -1513,7 +1513,7 @@ def search_lqr_weights(
         if (m.gain_margin_upper_db >= min_gain_margin_db
                 and -m.gain_margin_lower_db >= min_gain_margin_db
                 and m.phase_margin_deg >= min_phase_margin_deg
-                and m.delay_margin_s >= min_delay_margin_s):
+                and m.delay_margin_ms >= 1e3 * min_delay_margin_s):
             weights = {"q1": q[0], "q2": q[1], "q3": q[2], "q4": q[3], "r": r}
             return LQRWeightSearch(weights, K, score, rms, passive, m, evaluated, len(ranked))
     raise InfeasibleDesignError(
@@ -1534,10 +1534,10 @@ def controller_rms(
 ) -> dict[str, float]:
     """Stationary RMS of the four design quantities under a discrete dynamic controller.
 
-    The counterpart of :func:`closed_loop_rms` for any project
-    :class:`~suspension_ocp.control.base.Controller` (LQG, FPL...), linearised
-    at its initial state. The road is the paper's first-order filtered noise
-    (9), ``dz_r = -2 pi f0 z_r + sigma w``, carried as an extra state so that
+    The counterpart of :func:`closed_loop_rms` for any discrete linear
+    controller (the LQG, FPL... of the package through ``Controller.linearize()``).
+    The road is the paper's first-order filtered noise (9),
+    ``dz_r = -2 pi f0 z_r + sigma w``, carried as an extra state so that
     measurements holding the road height (the absolute body displacement of
     the FPL's position loop) stay stationary. The plant is discretised at the
     controller period (ZOH for the force, Van Loan for the noise), the loop
@@ -1554,8 +1554,9 @@ def controller_rms(
     ----------
     sys : LinearSystem
         Linearised plant seen from the force command (the ideal-force car).
-    controller : Controller
-        Discrete controller built for a plant with ``sys``'s outputs.
+    controller : LinearSystem
+        Discrete controller from ``sys``'s outputs to its force input, e.g.
+        ``Controller.linearize()`` (linearised at its operating point).
     roughness : str or float
         ISO 8608 class or ``G_q(n0)`` (m^3).
     speed : float
@@ -1568,41 +1569,40 @@ def controller_rms(
     dict
         ``{quantity: rms}`` for :data:`QUANTITIES`, SI units.
     """
+    from .closed_loop import discrete_closed_loop
     from .kalman import van_loan
-    from .margins import _controller_matrices
 
     ch = _channels(sys, road_velocity_psd(roughness, speed))
     f0 = _positive("cutoff_frequency", cutoff_frequency, "Hz")
-    kind, mats, period, idx = _controller_matrices(sys, controller, None, None)
-    if kind != "dynamic" or period is None:
-        raise SynthesisError("controller_rms needs a discrete Controller; for a static gain "
-                             "use closed_loop_rms")
-    Ac, Bc, Cc, Dc = mats
-    n, nc = sys.n_states, Ac.shape[0]
+    if not (isinstance(controller, LinearSystem) and controller.is_discrete):
+        raise SynthesisError(
+            "controller must be a discrete LinearSystem, e.g. Controller.linearize() (the "
+            f"controller at its operating point); got {type(controller).__name__}; for a "
+            "static gain use closed_loop_rms"
+        )
+    period = controller.period
+    n = sys.n_states
     i_v, i_h = sys.disturbance_index("road_velocity"), sys.disturbance_index("road_height")
     e_v, f_h, f_v = sys.E[:, i_v], sys.F[:, i_h], sys.F[:, i_v]
     alpha = 2 * math.pi * f0
-    # Augmented plant, state [x, z_r]: dz_r = -alpha z_r + sigma w.
+    # Augmented plant, state [x, z_r]: dz_r = -alpha z_r + sigma w. The sensors see the
+    # road through z_r (f_h z_r + f_v (-alpha z_r)); the white part of dz_r is dropped.
     na = n + 1
     A = np.zeros((na, na))
     A[:n, :n], A[:n, n], A[n, n] = sys.A, -alpha * e_v, -alpha
-    B = np.vstack([sys.B, [[0.0]]])
     g = np.concatenate([e_v, [1.0]]) * (ch.noise @ e_v) / (e_v @ e_v)
-    C = np.hstack([sys.C, (f_h - alpha * f_v)[:, None]])[idx]
-    D = sys.D[idx]
-    M = np.zeros((na + 1, na + 1))
-    M[:na, :na], M[:na, na:] = A, B
-    E = sla.expm(M * period)
-    Ad, Bd = E[:na, :na], E[:na, na:]
-    _, Qd = van_loan(A, np.outer(g, g), period)
-    Ux = np.hstack([Dc @ C, Cc, Dc @ D])  # u_k as a row of z = [x, z_r, xc, u_prev]
-    Phi = np.vstack([
-        np.hstack([Ad, np.zeros((na, nc)), np.zeros((na, 1))]) + Bd @ Ux,
-        np.hstack([Bc @ C, Ac, Bc @ D]),
-        Ux,
-    ])
+    aug = LinearSystem(
+        A=A, B=np.vstack([sys.B, [[0.0]]]), E=g[:, None],
+        C=np.hstack([sys.C, (f_h - alpha * f_v)[:, None]]), D=sys.D,
+        F=np.zeros((sys.C.shape[0], 1)),
+        state_names=sys.state_names + ("road_height [m]",), input_names=sys.input_names,
+        disturbance_names=("road_noise [-]",), output_names=sys.output_names,
+    )
+    closed = discrete_closed_loop(aug, controller)
+    Phi = np.asarray(closed.A)
     if np.max(np.abs(np.linalg.eigvals(Phi))) >= 1.0:
-        raise SynthesisError(f"the closed loop with controller {controller.name!r} is unstable")
+        raise SynthesisError("the closed loop with this controller is unstable")
+    _, Qd = van_loan(A, np.outer(g, g), period)
     Qz = np.zeros_like(Phi)
     Qz[:na, :na] = Qd
     # Forces (~1e4 N) sit beside displacements (~1e-3 m): balance by a diagonal
@@ -1611,10 +1611,12 @@ def controller_rms(
     t = T[0]
     Pb = sla.solve_discrete_lyapunov(Phib, Qz / np.outer(t, t))
     P = Pb * np.outer(t, t)
+    u_row = np.asarray(closed.C)[-1]  # the command u_k as a row of the closed-loop state
+    nz = Phi.shape[0]
     out = {}
     for name in QUANTITIES:
         base = np.concatenate([ch.c[name], [-alpha * _road_velocity_row(sys, name)]])
-        row = np.concatenate([base, np.zeros(nc + 1)]) + ch.d[name] @ Ux
+        row = np.concatenate([base, np.zeros(nz - na)]) + ch.d[name][0] * u_row
         out[name] = float(math.sqrt(max(row @ P @ row, 0.0)))
     return out
 

@@ -1,0 +1,400 @@
+"""Closed loops and loop transfers of a linear plant and a linear controller.
+
+The one place where a plant and a controller, both :class:`LinearSystem`, are
+connected. The timing is the simulator's: a discrete controller sampled every
+``T`` seconds reads ``y_k = C x_k + D u_{k-1} + F w_k`` (the measurement taken
+under the command still applied, so there is no algebraic loop through the
+body accelerometer), computes ``u_k`` and holds it over ``[t_k, t_k + T)``.
+The plant is sampled with :meth:`LinearSystem.discretize` (zero-order hold).
+
+* :func:`sampled_plant`: the plant as a discrete controller sees it, with the
+  previous command as an extra state when a measured output has feedthrough
+  from the input;
+* :func:`discrete_closed_loop`: plant and controller in feedback, from the
+  plant's disturbances (and the controller's references) to every plant output
+  and the command;
+* :func:`loop_transfer`: the loop broken at the plant input, ``L = -K G`` in
+  the negative-feedback convention (the closed loop is stable when ``1 + L``
+  has no unstable zeros), for stability margins.
+
+A controller is a :class:`LinearSystem` from plant outputs (its
+``input_names`` name them) to the plant input (its one output), continuous
+(``period=None``) or discrete (e.g. ``Controller.linearize()``), or a static
+state-feedback gain ``K`` (``u = -K x``) given as an array.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ControllerError, SuspensionOCPError
+from ..labels import plain_labels, strip_unit
+from ..models.linear import LinearSystem
+from ..validation import check_number
+
+__all__ = ["LinearController", "as_linear_controller", "sampled_plant",
+           "discrete_closed_loop", "loop_transfer"]
+
+
+@dataclasses.dataclass(frozen=True)
+class LinearController:
+    """A linear controller resolved against a plant: ``u = Cc xc + Dc y_meas``.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        Controller matrices (``xc' = A xc + B y_meas``, ``u = C xc + D y_meas``).
+    E, F : ndarray
+        Columns of the controller's references (``xc' += E r``, ``u += F r``).
+    measured : tuple of int
+        Indices of the plant outputs the controller reads, in ``B``/``D`` column
+        order; empty for state feedback.
+    state_feedback : bool
+        True if the controller reads the plant state itself (a gain ``K``).
+    period : float or None
+        Sampling period (s); None for a continuous controller.
+    state_names, reference_names : tuple of str
+        Labels of the controller state and references.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    E: np.ndarray
+    F: np.ndarray
+    measured: tuple[int, ...]
+    state_feedback: bool
+    period: float | None
+    state_names: tuple[str, ...] = ()
+    reference_names: tuple[str, ...] = ()
+
+
+def _finite(name: str, M: np.ndarray) -> np.ndarray:
+    if not np.all(np.isfinite(M)):
+        raise ControllerError(f"controller {name} must be finite; it contains NaN or inf")
+    return M
+
+
+def as_linear_controller(
+    plant: LinearSystem,
+    controller: Any,
+    *,
+    period: float | None = None,
+    measurements: Sequence[str] | None = None,
+) -> LinearController:
+    """Resolve a linear controller against a plant (which outputs it reads, its rate).
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Continuous-time plant with one control input.
+    controller : LinearSystem, array_like or tuple
+        * a :class:`LinearSystem` from plant outputs (``input_names``) to the
+          plant input (one output), continuous or discrete, e.g. from
+          ``Controller.linearize()``; its disturbances are references;
+        * a static state-feedback gain ``K`` of shape (1, n_states), ``u = -K x``;
+        * a tuple ``(A, B, C, D)`` reading the plant outputs named in
+          ``measurements`` (all outputs if omitted).
+    period : float, optional
+        Sampling period (s) of a static gain or a tuple controller; a discrete
+        LinearSystem brings its own (passing another is an error).
+    measurements : sequence of str, optional
+        Plant outputs read by a tuple controller.
+
+    Returns
+    -------
+    LinearController
+    """
+    if not isinstance(plant, LinearSystem):
+        raise SuspensionOCPError(
+            f"plant must be a LinearSystem (plant.linearize()); got {type(plant).__name__}"
+        )
+    if plant.is_discrete:
+        raise SuspensionOCPError(
+            "plant must be continuous-time; the loop samples it at the controller's period"
+        )
+    if len(plant.input_names) != 1:
+        raise ControllerError(
+            f"the loop is single-input; the plant has {len(plant.input_names)} inputs "
+            f"({', '.join(plant.input_names)})"
+        )
+    if period is not None:
+        period = check_number("period", period, "s", error=ControllerError)
+    if isinstance(controller, LinearSystem):
+        if controller.is_discrete:
+            if period is not None and abs(period - controller.period) > 1e-12 * period:
+                raise ControllerError(
+                    f"period = {period} s differs from the controller's period "
+                    f"{controller.period} s; omit period"
+                )
+            period = controller.period
+        if len(controller.output_names) != 1:
+            raise ControllerError(
+                f"the controller must have one output (the plant input); got "
+                f"{len(controller.output_names)}: {list(controller.output_names)}"
+            )
+        idx = tuple(plant.output_index(strip_unit(n)) for n in controller.input_names)
+        c = controller
+        return LinearController(
+            A=_finite("A", c.A), B=_finite("B", c.B), C=_finite("C", c.C), D=_finite("D", c.D),
+            E=_finite("E", c.E), F=_finite("F", c.F), measured=idx, state_feedback=False,
+            period=period, state_names=c.state_names, reference_names=c.disturbance_names,
+        )
+    if isinstance(controller, tuple) and len(controller) == 4:
+        Ac, Bc, Cc, Dc = (np.atleast_2d(np.asarray(m, dtype=float)) for m in controller)
+        n_y = Bc.shape[1] if Bc.size else Dc.shape[1]
+        if measurements is not None:
+            idx = tuple(plant.output_index(n) for n in measurements)
+        elif n_y == len(plant.output_names):
+            idx = tuple(range(n_y))
+        else:
+            raise ControllerError(
+                f"the controller reads {n_y} signals but the plant has "
+                f"{len(plant.output_names)} outputs; pass measurements=[...] naming them"
+            )
+        if len(idx) != n_y:
+            raise ControllerError(
+                f"measurements names {len(idx)} outputs but the controller reads {n_y}"
+            )
+        nc = Ac.shape[0] if Ac.size else 0
+        return LinearController(
+            A=_finite("A", Ac.reshape(nc, nc)), B=_finite("B", Bc.reshape(nc, n_y)),
+            C=_finite("C", Cc.reshape(1, nc)), D=_finite("D", Dc.reshape(1, n_y)),
+            E=np.zeros((nc, 0)), F=np.zeros((1, 0)), measured=idx, state_feedback=False,
+            period=period,
+        )
+    if hasattr(controller, "step") and hasattr(controller, "measurement_names"):
+        raise ControllerError(
+            f"controller {getattr(controller, 'name', '?')!r} is a Controller; pass its "
+            "linear form, controller.linearize() (linearised at its operating point)"
+        )
+    try:
+        K = np.asarray(controller, dtype=float)
+    except (TypeError, ValueError):
+        raise ControllerError(
+            "controller must be a LinearSystem, a state-feedback gain K (u = -K x) or an "
+            f"(A, B, C, D) tuple; got {type(controller).__name__}"
+        ) from None
+    K = K.reshape(1, -1) if K.ndim == 1 else K
+    if K.shape != (1, plant.n_states):
+        raise ControllerError(
+            f"controller must be a state-feedback gain of shape (1, {plant.n_states}) "
+            f"(u = -K x), a LinearSystem or an (A, B, C, D) tuple; got an array of shape "
+            f"{K.shape}"
+        )
+    return LinearController(
+        A=np.zeros((0, 0)), B=np.zeros((0, plant.n_states)), C=np.zeros((1, 0)),
+        D=-_finite("K", K), E=np.zeros((0, 0)), F=np.zeros((1, 0)), measured=(),
+        state_feedback=True, period=period,
+    )
+
+
+def _measured_rows(plant: LinearSystem, ctrl: LinearController) -> tuple[np.ndarray, ...]:
+    if ctrl.state_feedback:
+        n = plant.n_states
+        return np.eye(n), np.zeros((n, 1)), np.zeros((n, plant.E.shape[1]))
+    idx = list(ctrl.measured)
+    return plant.C[idx], plant.D[idx], plant.F[idx]
+
+
+def sampled_plant(
+    plant: LinearSystem, period: float, *, delayed_feedthrough: bool
+) -> LinearSystem:
+    """The plant sampled with a zero-order hold, as a discrete controller sees it.
+
+    With ``delayed_feedthrough=True`` the state is augmented with the previous
+    command ``u_{k-1}`` and the outputs become ``y_k = C x_k + D u_{k-1} + F w_k``
+    (no feedthrough from ``u_k``): the simulator's measurement timing.
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Continuous-time plant.
+    period : float
+        Sampling period (s).
+    delayed_feedthrough : bool
+        Measure under the previous command (augment the state with ``u_{k-1}``).
+
+    Returns
+    -------
+    LinearSystem
+        Discrete-time; state names gain ``"u_prev.<input>"`` when augmented.
+    """
+    d = plant.discretize(period)
+    if not delayed_feedthrough:
+        return d
+    n, m = d.A.shape[0], d.B.shape[1]
+    return dataclasses.replace(
+        d,
+        A=np.block([[d.A, np.zeros((n, m))], [np.zeros((m, n + m))]]),
+        B=np.vstack([d.B, np.eye(m)]),
+        E=np.vstack([d.E, np.zeros((m, d.E.shape[1]))]),
+        C=np.hstack([d.C, d.D]),
+        D=np.zeros_like(d.D),
+        state_names=d.state_names + tuple(f"u_prev.{u}" for u in d.input_names),
+    )
+
+
+def _needs_delay(Cm: np.ndarray, Dm: np.ndarray, ctrl: LinearController) -> bool:
+    """True if the controller reads a measurement with feedthrough from the input."""
+    if ctrl.state_feedback:
+        return False
+    return bool(np.any(ctrl.B @ Dm != 0.0) or np.any(ctrl.D @ Dm != 0.0))
+
+
+def discrete_closed_loop(
+    plant: LinearSystem,
+    controller: Any,
+    *,
+    period: float | None = None,
+    measurements: Sequence[str] | None = None,
+) -> LinearSystem:
+    """Plant and discrete controller in feedback, with the simulator's timing.
+
+    States ``[x, u_prev (if a measured output has input feedthrough), xc]``.
+    With ``y_k = C_m x_k + D_m u_{k-1} + F_m w_k`` and
+    ``u_k = Cc xc_k + Dc y_k + Fc r_k``::
+
+        x_{k+1}  = Ad x_k + Bd u_k + Ed w_k
+        xc_{k+1} = Ac xc_k + Bc y_k + Ec r_k
+
+    The outputs are every plant output under the current command,
+    ``z_k = C x_k + D u_k + F w_k`` (what the simulator logs), then the command.
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Continuous-time plant with one control input.
+    controller : LinearSystem, array_like or tuple
+        See :func:`as_linear_controller`; continuous controllers need ``period``
+        only if static (a gain); dynamic ones must be discrete.
+    period : float, optional
+        Sampling period (s) of a static gain; default the controller's.
+    measurements : sequence of str, optional
+        Plant outputs read by a tuple controller.
+
+    Returns
+    -------
+    LinearSystem
+        Discrete-time, ``period = T``; inputs: the controller's references;
+        disturbances: the plant's (held over each period); outputs: the plant's
+        outputs and the command.
+    """
+    ctrl = as_linear_controller(plant, controller, period=period, measurements=measurements)
+    if ctrl.period is None:
+        raise ControllerError(
+            "discrete_closed_loop needs a sampled controller: pass a discrete LinearSystem "
+            "(Controller.linearize()) or period= for a static gain"
+        )
+    T = ctrl.period
+    Cm, Dm, Fm = _measured_rows(plant, ctrl)
+    delay = _needs_delay(Cm, Dm, ctrl)
+    sp = sampled_plant(plant, T, delayed_feedthrough=delay)
+    n_p, n_c = sp.A.shape[0], ctrl.A.shape[0]
+    nx = plant.n_states
+    if ctrl.state_feedback:
+        Cm_s = np.hstack([np.eye(nx), np.zeros((nx, n_p - nx))])
+        Dm_s = np.zeros((nx, 1))
+    elif delay:
+        Cm_s = np.hstack([Cm, Dm])
+        Dm_s = np.zeros_like(Dm)
+    else:
+        Cm_s, Dm_s = Cm, Dm
+    if np.any(Dm_s != 0.0) and np.any(ctrl.D != 0.0):
+        # u_k = Cc xc + Dc (Cm x + Dm u_k): solve the algebraic loop once
+        gain = 1.0 - float((ctrl.D @ Dm_s)[0, 0])
+        if abs(gain) < 1e-12:
+            raise ControllerError("the loop is not well posed: 1 - Dc Dm = 0")
+    else:
+        gain = 1.0
+    Fm_s = Fm
+    # u_k as a row of [x_s, xc] plus disturbance and reference columns
+    Ux = np.hstack([ctrl.D @ Cm_s, ctrl.C]) / gain
+    Uw = (ctrl.D @ Fm_s) / gain
+    Ur = ctrl.F / gain
+    Ad = np.block([[sp.A, np.zeros((n_p, n_c))],
+                   [ctrl.B @ Cm_s, ctrl.A]]) + np.vstack([sp.B, ctrl.B @ Dm_s]) @ Ux
+    Ed = np.vstack([sp.E, ctrl.B @ Fm_s]) + np.vstack([sp.B, ctrl.B @ Dm_s]) @ Uw
+    Bd = np.vstack([np.zeros((n_p, ctrl.E.shape[1])), ctrl.E]) + np.vstack(
+        [sp.B, ctrl.B @ Dm_s]) @ Ur
+    C_plant = np.hstack([plant.C, np.zeros((plant.C.shape[0], n_p - nx + n_c))])
+    Cz = np.vstack([C_plant + plant.D @ Ux, Ux])
+    Fz = np.vstack([plant.F + plant.D @ Uw, Uw])
+    Dz = np.vstack([plant.D @ Ur, Ur])
+    state_names = sp.state_names + tuple(f"controller.{s}" for s in (
+        ctrl.state_names or [f"x{i}" for i in range(n_c)]))
+    ref_names = ctrl.reference_names or tuple(f"r{i} [-]" for i in range(ctrl.E.shape[1]))
+    return LinearSystem(
+        A=Ad, B=Bd, E=Ed, C=Cz, D=Dz, F=Fz,
+        state_names=state_names,
+        input_names=tuple(ref_names),
+        disturbance_names=plant.disturbance_names,
+        output_names=plant.output_names + tuple(f"command.{u}" for u in plain_labels(
+            plant.input_names)),
+        period=T,
+    )
+
+
+def loop_transfer(
+    plant: LinearSystem,
+    controller: Any,
+    *,
+    period: float | None = None,
+    measurements: Sequence[str] | None = None,
+) -> LinearSystem:
+    """The loop broken at the plant input: ``L = -C(s) G_yu(s)``, a SISO LinearSystem.
+
+    Negative-feedback convention: the closed loop is ``1 / (1 + L)`` from an
+    input disturbance, stable when ``1 + L`` has no zeros outside the stability
+    region. For static state feedback ``L = K (sI - A)^-1 B``. A discrete
+    controller sees the ZOH-sampled plant with the simulator's timing (see
+    :func:`discrete_closed_loop`).
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Continuous-time plant with one control input.
+    controller : LinearSystem, array_like or tuple
+        See :func:`as_linear_controller`.
+    period : float, optional
+        Sampling period (s) of a static gain or tuple controller.
+    measurements : sequence of str, optional
+        Plant outputs read by a tuple controller.
+
+    Returns
+    -------
+    LinearSystem
+        One input (``"loop_input [-]"``), one output (``"loop_output [-]"``),
+        ``period`` of the controller (None: continuous).
+    """
+    ctrl = as_linear_controller(plant, controller, period=period, measurements=measurements)
+    T = ctrl.period
+    Cm, Dm, _ = _measured_rows(plant, ctrl)
+    A, B = plant.A, plant.B
+    if T is not None:
+        delay = _needs_delay(Cm, Dm, ctrl)
+        sp = sampled_plant(plant, T, delayed_feedthrough=delay)
+        A, B = sp.A, sp.B
+        if delay:
+            Cm, Dm = np.hstack([Cm, Dm]), np.zeros_like(Dm)
+        elif ctrl.state_feedback:
+            Cm = np.eye(A.shape[0])
+            Dm = np.zeros((A.shape[0], 1))
+    n, nc = A.shape[0], ctrl.A.shape[0]
+    AL = np.block([[A, np.zeros((n, nc))], [ctrl.B @ Cm, ctrl.A]])
+    BL = np.vstack([B, ctrl.B @ Dm])
+    CL = -np.hstack([ctrl.D @ Cm, ctrl.C])
+    DL = -(ctrl.D @ Dm)
+    names = tuple(f"plant.{s}" for s in plain_labels(plant.state_names))
+    names += tuple(f"plant.x{i}" for i in range(len(names), n))
+    names += tuple(f"controller.x{i}" for i in range(nc))
+    return LinearSystem(
+        A=AL, B=BL, E=np.zeros((n + nc, 0)), C=CL, D=DL.reshape(1, 1), F=np.zeros((1, 0)),
+        state_names=names, input_names=("loop_input [-]",), disturbance_names=(),
+        output_names=("loop_output [-]",), period=T,
+    )
