@@ -1,4 +1,4 @@
-"""Road profiles as the vehicle sees them in time: ISO 8608 random roads, bump, measured.
+"""Road profiles as the vehicle sees them in time: ISO 8608 random, bump, measured, flat.
 
 The paper (section 2.2) excites the quarter car with two roads:
 
@@ -8,9 +8,10 @@ The paper (section 2.2) excites the quarter car with two roads:
 * a cosine bump (10) of height ``h = 0.11 m`` and length ``l = 0.6 m``, met at
   ``v = 10 m/s``.
 
-This module builds both, plus roads measured as a CSV of distance and height,
-and returns them as a :class:`RoadProfile`: the road height ``z_r`` (m) on a
-uniform time grid starting at 0 for a vehicle driving at constant speed.
+This module builds both, plus roads measured as a CSV of distance and height
+and a level road (:func:`flat_road`), and returns them as a :class:`RoadProfile`:
+the road height ``z_r`` (m) on a uniform time grid starting at 0 for a vehicle
+driving at constant speed.
 
 Reading of (9)
 --------------
@@ -63,6 +64,7 @@ __all__ = [
     "iso8608_psd",
     "iso8608_road",
     "bump_road",
+    "flat_road",
     "measured_road",
     "road_from_name",
 ]
@@ -588,6 +590,47 @@ def bump_road(
             "bump_duration_s": ell / speed, "speed_m_s": speed, "dt_s": dt,
             "shape": "raised cosine, paper (10)"}
     return RoadProfile(time=t, height=z, speed=speed, name="bump", metadata=meta)
+
+
+# ----------------------------------------------------------------------------- flat
+def flat_road(duration: float, dt: float, *, speed: float = 10.0) -> RoadProfile:
+    """A level road, ``z_r = 0`` m throughout: runs driven by the controller alone.
+
+    Free responses from an initial state, force steps and reference tracking
+    need a road that excites nothing; this is that road, built like the others.
+
+    Parameters
+    ----------
+    duration : float
+        Road duration (s), ``>= dt``. The samples are ``0, dt, ..., <= duration``
+        as for every generator of this module, so a ``duration`` that is not a
+        multiple of ``dt`` ends at the last multiple below it.
+    dt : float
+        Sample step (s), > 0.
+    speed : float
+        Vehicle speed ``v`` (m/s), > 0. A level road excites nothing at any
+        speed; the speed is recorded because every :class:`RoadProfile` and every
+        simulation's metadata carries one. Default 10 m/s, the paper's speed
+        (section 2.2).
+
+    Returns
+    -------
+    RoadProfile
+        Named ``"flat"``, zero height and zero :meth:`~RoadProfile.velocity`.
+
+    Raises
+    ------
+    RoadError
+        If ``duration``, ``dt`` or ``speed`` is not finite and > 0, or
+        ``duration < dt``.
+    """
+    duration = _number("duration", duration, "s")
+    dt = _number("dt", dt, "s")
+    speed = _number("speed", speed, "m/s")
+    t = _time_grid(duration, dt, "flat_road")
+    meta = {"generator": "flat_road", "height_m": 0.0, "speed_m_s": speed, "dt_s": dt}
+    return RoadProfile(time=t, height=np.zeros_like(t), speed=speed, name="flat",
+                       metadata=meta)
 
 
 # ----------------------------------------------------------------------------- measured

@@ -19,6 +19,7 @@ from suspension_ocp.road import (
     ISO8608_CLASSES,
     RoadProfile,
     bump_road,
+    flat_road,
     iso8608_psd,
     iso8608_road,
     measured_road,
@@ -269,6 +270,31 @@ def test_bump_at_zero_is_equation_10_as_printed():
     np.testing.assert_allclose(road.height, expected, rtol=0, atol=1e-15)
 
 
+# ----------------------------------------------------------------------------- flat
+def test_flat_road_is_level_on_the_grid_up_to_duration():
+    road = flat_road(2.0, 1e-3, speed=7.0)
+    assert isinstance(road, RoadProfile) and road.name == "flat"
+    # 0, 1 ms, ..., 2 s: 2001 samples, the last one at the duration.
+    assert road.time.size == 2001
+    np.testing.assert_allclose(road.time, np.arange(2001) * 1e-3, rtol=0, atol=1e-15)
+    assert road.duration == pytest.approx(2.0, rel=1e-12)
+    assert road.dt == pytest.approx(1e-3, rel=1e-12)
+    assert road.speed == 7.0 and road.distance == pytest.approx(14.0, rel=1e-12)
+    assert np.all(road.height == 0.0) and np.all(road.velocity() == 0.0)
+    assert road.metadata == {"generator": "flat_road", "height_m": 0.0, "speed_m_s": 7.0,
+                             "dt_s": 1e-3}
+    back = RoadProfile.from_dict(json.loads(json.dumps(road.to_dict())))
+    np.testing.assert_array_equal(back.time, road.time)
+    assert back.name == "flat" and back.metadata == road.metadata
+
+
+def test_flat_road_off_grid_duration_ends_at_the_last_step_below_it():
+    # 12.5 ms at 1 ms: samples 0 .. 12 ms (13), not extended to 13 ms.
+    road = flat_road(0.0125, 1e-3)
+    assert road.time.size == 13 and road.duration == pytest.approx(0.012, rel=1e-12)
+    assert road.speed == 10.0  # the paper's speed, documented default
+
+
 # ----------------------------------------------------------------------------- measured
 def _write_sine(path, *, d0=3.0, amp=0.02, wavelength=5.0, step=0.05, length=200.0,
                 header=True):
@@ -388,6 +414,11 @@ BAD_CALLS = [
     (_bump(height=float("nan")), "height"),
     (_bump(dt=0.0), "dt"),
     (_bump(onset=2.99), "duration"),  # bump runs past the end
+    (lambda: flat_road(0.0, 1e-3), "duration"),
+    (lambda: flat_road(5e-4, 1e-3), "duration"),  # shorter than one step
+    (lambda: flat_road(float("nan"), 1e-3), "duration"),
+    (lambda: flat_road(1.0, -1e-3), "dt"),
+    (lambda: flat_road(1.0, 1e-3, speed=0.0), "speed"),
     (lambda: road_from_name("gravel", speed=10.0, duration=1.0, dt=0.01), "name"),
     (lambda: road_from_name("file", speed=10.0, duration=1.0, dt=0.01), "road_file"),
     (lambda: road_from_name("iso-c", speed=10.0, duration=1.0, dt=0.01, seed=0,
