@@ -9,7 +9,7 @@ import pytest
 import scipy.linalg as sla
 
 from suspension_ocp.exceptions import ControllerError
-from suspension_ocp.road import bump_road, iso8608_road
+from suspension_ocp.road import bump_road, flat_road, iso8608_road
 from suspension_ocp.sim.simulate import simulate
 from suspension_ocp.studies.designs import build_design, design_names
 
@@ -68,9 +68,7 @@ def test_closed_loop_with_hydraulic_actuator_is_stable(designs, name):
 def test_linear_stability_agrees_with_a_perturbed_simulation(designs, name):
     """A small initial deflection dies out in the nonlinear closed loop too."""
     d = designs[name]
-    t = np.arange(0.0, 3.0, 1e-3)
-    flat = type("Flat", (), {"time": t, "height": np.zeros_like(t), "name": "flat",
-                             "speed": 10.0, "metadata": {}})()
+    flat = flat_road(3.0, 1e-3)
     x0 = d.plant.x_eq.copy()
     x0[0] += 2e-3
     res = simulate(d.plant, d.controller, flat, dt=d.dt, x0=x0)

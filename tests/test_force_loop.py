@@ -16,16 +16,12 @@ from suspension_ocp.control.force_loop import FORCE_LOOP_AUX, force_loop
 from suspension_ocp.control.passive import passive
 from suspension_ocp.exceptions import ControllerError
 from suspension_ocp.models.quarter_car import quarter_car
-from suspension_ocp.road import RoadProfile, iso8608_road
+from suspension_ocp.road import flat_road, iso8608_road
 from suspension_ocp.sim.simulate import simulate
 
 G = 9.80665
 PUSH = 5.67e-3 * 2.5e7 - 5580 * G  # incremental push authority (N), Table 4
 PULL = 1.26e-3 * 2.5e7 + 5580 * G  # incremental pull authority (N)
-
-
-def _flat(duration: float) -> RoadProfile:
-    return RoadProfile(time=np.array([0.0, duration]), height=np.zeros(2), speed=10.0)
 
 
 def _step_run(plant, dt, period, level, *, k_p, t_on=0.05, t_off=None, duration=0.3,
@@ -36,7 +32,8 @@ def _step_run(plant, dt, period, level, *, k_p, t_on=0.05, t_off=None, duration=
     k_on = int(round(t_on / period))
     k_off = n if t_off is None else int(round(t_off / period))
     ref[k_on:k_off] = level
-    return simulate(plant, ctl, _flat(duration), dt=dt, duration=duration, reference=ref)
+    return simulate(plant, ctl, flat_road(duration, dt), dt=dt, duration=duration,
+                    reference=ref)
 
 
 def test_interface(hplant, step):
@@ -110,7 +107,8 @@ def test_feedforward_tracks_a_moving_demand(hplant, step):
     errs = {}
     for ff in (False, True):
         ctl = force_loop(hplant, k_p=100.0, period=period, feedforward=ff)
-        res = simulate(hplant, ctl, _flat(duration), dt=dt, duration=duration, reference=ref)
+        res = simulate(hplant, ctl, flat_road(duration, dt), dt=dt, duration=duration,
+                       reference=ref)
         late = res.time > 0.1
         errs[ff] = np.sqrt(np.mean(res.signal("force_error")[late] ** 2))
     # Without dF_d the first-order loop lags a 5 Hz demand by atan(2 pi 5 / k_p) = 17 deg,

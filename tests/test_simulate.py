@@ -10,8 +10,9 @@ from scipy import integrate, signal
 
 from suspension_ocp.control.base import make_controller
 from suspension_ocp.control.passive import passive
+from suspension_ocp.control.state_feedback import state_feedback
 from suspension_ocp.exceptions import ControllerError, SimulationError
-from suspension_ocp.road import bump_road, iso8608_road, road_roughness
+from suspension_ocp.road import bump_road, flat_road, iso8608_road, road_roughness
 from suspension_ocp.sim.result import SimulationResult
 from suspension_ocp.sim.simulate import simulate
 
@@ -85,10 +86,7 @@ def test_bump_response_matches_scipy_lsim(plant):
 
 def test_energy_dissipation_free_response(plant, vehicle):
     """With a flat road the total mechanical energy decreases monotonically (damped)."""
-    t = np.arange(0, 2.0, 1e-3)
-    road = types.SimpleNamespace(time=t, height=np.zeros_like(t), name="flat", speed=10.0,
-                                 metadata={})
-    res = simulate(plant, passive(plant), road, x0=[0.01, 0.0, 0.0, 0.0])
+    res = simulate(plant, passive(plant), flat_road(2.0, 1e-3), x0=[0.01, 0.0, 0.0, 0.0])
     v = vehicle
     energy = (0.5 * v.suspension_stiffness * res.signal("suspension_deflection") ** 2
               + 0.5 * v.tire_stiffness * res.signal("tire_deflection") ** 2
@@ -109,10 +107,7 @@ def test_controller_period_sampling_and_hold(plant):
                            xc_next=ca.SX(0, 1), u=ca.DM([force]), period=5e-3,
                            measurement_names=plant.output_names,
                            command_names=("actuator_force [N]",))
-    t = np.arange(0, 20.0, 1e-3)
-    road = types.SimpleNamespace(time=t, height=np.zeros_like(t), name="flat", speed=1.0,
-                                 metadata={})
-    res = simulate(plant, ctrl, road)
+    res = simulate(plant, ctrl, flat_road(20.0, 1e-3))
     # Static equilibrium: the actuator pushes the masses apart by F/k_s; the tire is not
     # loaded by an internal force. After 20 s the body mode (decay rate zeta w_n = 0.39 1/s)
     # has decayed to exp(-7.8) ~ 4e-4 of its start: tolerance 1e-3 of the static deflection.
@@ -164,10 +159,112 @@ def test_result_save_load_and_pandas(plant, tmp_path):
     df = res.to_pandas()
     assert df.shape[0] == res.time.size
     np.testing.assert_array_equal(df["body_accel [m/s^2]"].to_numpy(), res.signal("body_accel"))
-    window = res.metrics_between(0.9, 1.5)
-    assert window["peak_body_accel"] == pytest.approx(res.metrics["peak_body_accel"])
+    assert back.compute_metrics() == res.metrics  # from the metadata read back
     with pytest.raises(SimulationError, match="available"):
         res.signal("nope")
+
+
+@pytest.fixture(scope="module")
+def clipped_run(plant):
+    """Skyhook (c_sky = 1e5 N s/m) clipped at 20 kN on the bump: saturates on it."""
+    K = np.array([[0.0, 0.0, 1.0e5, 0.0]])
+    ctrl = state_feedback(plant, K, period=1e-3, force_limit=2.0e4, name="skyhook")
+    return simulate(plant, ctrl, bump_road(speed=10.0, duration=3.0, dt=1e-3))
+
+
+def test_compute_metrics_over_a_window_is_numpy_on_the_sliced_signals(clipped_run, vehicle):
+    res = clipped_run
+    t0, t1 = 0.9, 1.5
+    win = (res.time >= t0) & (res.time < t1)  # half-open, as documented
+    got = res.compute_metrics((t0, t1))
+    acc = res.signal("body_accel")[win]
+    defl = res.signal("suspension_deflection")[win]
+    fdl = res.signal("dynamic_tire_load")[win]
+    force = res.signal("actuator_force")[win]
+    # The paper's +/-110 mm travel (section 3.2) and (m_s + m_u) g_n, g_n = 9.80665 m/s^2.
+    travel, static_load = 0.110, (vehicle.sprung_mass + vehicle.unsprung_mass) * 9.80665
+    # The clip is hit exactly (u = +/-20 kN), so a saturated sample is one at the limit.
+    at_limit = np.isclose(np.abs(force), 2.0e4, rtol=1e-12, atol=0.0)
+    want = {
+        "rms_body_accel": np.sqrt(np.mean(acc**2)),
+        "rms_suspension_deflection": np.sqrt(np.mean(defl**2)),
+        "rms_dynamic_tire_load": np.sqrt(np.mean(fdl**2)),
+        "peak_body_accel": np.max(np.abs(acc)),
+        "peak_suspension_deflection": np.max(np.abs(defl)),
+        "peak_dynamic_tire_load": np.max(np.abs(fdl)),
+        "max_travel": np.max(np.abs(defl)),
+        "travel_ok": bool(np.max(np.abs(defl)) <= travel),
+        "tire_lift_off_fraction": np.mean(fdl >= static_load),
+        "max_actuator_force": np.max(force),
+        "min_actuator_force": np.min(force),
+        "actuator_saturation_fraction": np.mean(at_limit),
+        "actuator_saturation_time": np.sum(at_limit) * 1e-3,
+    }
+    assert set(got) == set(want)
+    for key, value in want.items():
+        # Same sums in another order: 1e-12 relative.
+        assert got[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+    # The window is a real cut: 600 samples, saturated on the bump, and the
+    # whole run's RMS differs (the window holds the bump but not the long tail).
+    assert win.sum() == 600 and 0.0 < got["actuator_saturation_fraction"] < 1.0
+    assert got["rms_body_accel"] != pytest.approx(res.metrics["rms_body_accel"], rel=1e-3)
+
+
+def test_compute_metrics_of_the_whole_run_is_the_result_metrics(clipped_run, plant):
+    res = clipped_run
+    assert res.compute_metrics() == res.metrics
+    everything = (res.time[0], res.time[-1] + 1e-3)
+    assert res.compute_metrics(everything) == res.metrics
+    # A controller without saturation flags never saturates: zero, not missing.
+    free = simulate(plant, passive(plant), bump_road(speed=10.0, duration=2.0, dt=1e-3))
+    assert free.compute_metrics() == free.metrics
+    assert free.metrics["actuator_saturation_fraction"] == 0.0
+    assert free.compute_metrics((1.0, 1.2))["actuator_saturation_time"] == 0.0
+
+
+@pytest.mark.parametrize("window,word", [
+    ((5.0, 6.0), "holds no sample"),
+    ((1.5, 0.9), "t_start < t_end"),
+    ((1.0, float("nan")), "finite"),
+    ((1.0,), "pair of times"),
+    (1.0, "pair of times"),
+    (("a", "b"), "pair of times"),
+])
+def test_compute_metrics_rejects_a_bad_window(clipped_run, window, word):
+    with pytest.raises(SimulationError, match=word):
+        clipped_run.compute_metrics(window)
+
+
+def test_compute_metrics_names_missing_metadata(clipped_run):
+    import dataclasses
+
+    meta = {k: v for k, v in clipped_run.metadata.items() if k != "static_wheel_load_N"}
+    bare = dataclasses.replace(clipped_run, metadata=meta)
+    with pytest.raises(SimulationError, match="lacks static_wheel_load_N"):
+        bare.compute_metrics()
+
+
+@pytest.mark.parametrize("road", [
+    types.SimpleNamespace(time=np.array([0.0, 1.0]), height=np.zeros(2)),
+    {"time": [0.0, 1.0], "height": [0.0, 0.0]},
+    np.zeros((2, 2)),
+])
+def test_simulate_rejects_a_road_that_is_not_a_road_profile(plant, road):
+    with pytest.raises(SimulationError, match="road must be a suspension_ocp.road.RoadProfile"
+                       ) as info:
+        simulate(plant, passive(plant), road)
+    msg = str(info.value)
+    assert type(road).__name__ in msg and "flat_road" in msg
+
+
+def test_flat_road_from_equilibrium_stays_at_equilibrium(plant):
+    """No road input, no initial offset: the passive car does not move (exactly zero)."""
+    res = simulate(plant, passive(plant), flat_road(1.0, 1e-3))
+    assert res.metadata["road"]["name"] == "flat"
+    assert res.metadata["road"]["generator"] == "flat_road"
+    # Every RK4 stage evaluates f(x_eq, u_eq, 0) = 0: the state cannot leave x_eq.
+    np.testing.assert_array_equal(res.states, np.tile(plant.x_eq, (res.time.size, 1)))
+    assert np.all(res.road_height == 0.0)
 
 
 def test_rollout_function_is_one_differentiable_graph(plant):

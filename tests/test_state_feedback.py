@@ -182,13 +182,12 @@ def test_state_feedback_rejects_bad_input(design):
 
 
 def test_lqg_in_the_simulator_matches_the_exact_discrete_loop(design):
-    from types import SimpleNamespace
-
+    from suspension_ocp.road import flat_road
     from suspension_ocp.sim.simulate import simulate
 
     plant, sys, res, kf = design
     ctrl = lqg(plant, lqr_result=res, kalman_result=kf, period=T)
-    flat = SimpleNamespace(time=np.array([0.0, 0.5]), height=np.zeros(2))
+    flat = flat_road(0.5, T)
     x0 = np.array([0.02, 0.003, 0.1, -0.2])
     out = simulate(plant, ctrl, flat, dt=T, x0=x0)
     # Reference: exact ZOH plant, the same controller, the simulator's timing.

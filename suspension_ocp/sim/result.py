@@ -16,6 +16,9 @@ from ..metrics import suspension_metrics
 
 __all__ = ["SimulationResult"]
 
+# Metadata keys compute_metrics reads: the limits the metrics are judged against.
+_METRIC_METADATA = ("travel_limit_m", "static_wheel_load_N", "dt_s")
+
 
 @dataclasses.dataclass(frozen=True)
 class SimulationResult:
@@ -32,7 +35,8 @@ class SimulationResult:
         z_r (m) at ``time``.
     state_names, output_names, command_names, aux_names : tuple of str
     metrics : dict
-        See :func:`suspension_ocp.metrics.suspension_metrics`.
+        :meth:`compute_metrics` of the whole run, see
+        :func:`suspension_ocp.metrics.suspension_metrics`.
     metadata : dict
         Plant, controller, parameters, road (with seed), step sizes, version.
     """
@@ -95,14 +99,41 @@ class SimulationResult:
             return False
         return True
 
-    def metrics_between(self, t_start: float, t_end: float) -> dict[str, Any]:
-        """Recompute the metrics over the window ``t_start <= t < t_end`` (s)."""
-        mask = (self.time >= t_start) & (self.time < t_end)
-        if not mask.any():
+    def compute_metrics(self, window: tuple[float, float] | None = None) -> dict[str, Any]:
+        """The metrics of the run, or of the samples ``t_start <= t < t_end`` of it.
+
+        The one metrics path: :func:`~suspension_ocp.sim.simulate.simulate` fills
+        :attr:`metrics` with ``compute_metrics()``. The travel limit, static wheel
+        load and step come from :attr:`metadata` (``travel_limit_m``,
+        ``static_wheel_load_N``, ``dt_s``, written by ``simulate``). A controller
+        without ``saturated [-]`` flags never saturates: its saturation
+        fraction and time are 0.
+
+        Parameters
+        ----------
+        window : (float, float), optional
+            ``(t_start, t_end)`` in s, ``t_start < t_end``, half open; None
+            (default) for the whole run.
+
+        Returns
+        -------
+        dict
+            See :func:`suspension_ocp.metrics.suspension_metrics`.
+
+        Raises
+        ------
+        SimulationError
+            If ``window`` is not an increasing pair of finite times, holds no
+            sample, or the metadata lacks one of the keys above.
+        """
+        missing = [k for k in _METRIC_METADATA if k not in self.metadata]
+        if missing:
             raise SimulationError(
-                f"window [{t_start}, {t_end}) s holds no sample of a run over "
-                f"[{self.time[0]}, {self.time[-1]}] s"
+                f"compute_metrics needs metadata keys {', '.join(_METRIC_METADATA)} (written "
+                f"by simulate); this result lacks {', '.join(missing)}: add them to metadata "
+                "(dataclasses.replace) or rerun simulate"
             )
+        mask = slice(None) if window is None else self._window_mask(window)
         m = self.metadata
         sat = self._saturation()
         return suspension_metrics(
@@ -112,9 +143,29 @@ class SimulationResult:
             travel_limit=m["travel_limit_m"],
             static_wheel_load=m["static_wheel_load_N"],
             actuator_force=self.actuator_force()[mask],
-            saturated=None if sat is None else sat[mask],
+            saturated=np.zeros(self.time.size)[mask] if sat is None else sat[mask],
             dt=m["dt_s"],
         )
+
+    def _window_mask(self, window: Any) -> np.ndarray:
+        """Boolean mask of the samples ``t_start <= t < t_end`` of ``window``."""
+        fix = "pass window=(t_start, t_end) in s with t_start < t_end, or None for the run"
+        try:
+            t_start, t_end = (float(w) for w in window)
+        except (TypeError, ValueError):
+            raise SimulationError(f"window must be a pair of times; got {window!r}; {fix}"
+                                  ) from None
+        if not (np.isfinite(t_start) and np.isfinite(t_end) and t_start < t_end):
+            raise SimulationError(
+                f"window must be finite with t_start < t_end (s); got {window!r}; {fix}"
+            )
+        mask = (self.time >= t_start) & (self.time < t_end)
+        if not mask.any():
+            raise SimulationError(
+                f"window [{t_start}, {t_end}) s holds no sample of a run over "
+                f"[{self.time[0]}, {self.time[-1]}] s; {fix}"
+            )
+        return mask
 
     def actuator_force(self) -> np.ndarray:
         """Total actuator force (N): the cylinder's, static share included, if modelled."""

@@ -12,16 +12,27 @@ Timing: at sample ``k`` the controller sees ``y_k = outputs(x_k, u_{k-1}, w_k)``
 loop through the accelerometer), computes ``u_k`` and holds it for one
 period. The road is piecewise linear between plant steps, so its height and
 velocity are exact at every RK4 stage.
+
+Builders: :func:`rk4_step` is the plant step, :func:`closed_loop_step` one
+controller period over ``n_sub`` plant steps (its graph takes the plant step
+as an argument, so another integrator plugs in there), :func:`rollout_function`
+many periods. :func:`simulate` runs in named stages: check the pair and the
+step ratio (``_check_pair``), sample the road onto the plant grid
+(``_sample_road``), build the reference and noise matrices padded to whole
+blocks (``_reference_matrix``, ``_block_inputs``), roll out the cached blocks
+(``_block``, ``_roll_out``), assemble the arrays (``_assemble``) and build the
+result with its metadata and metrics (``_metadata``, ``_result``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time as _time
 from collections import OrderedDict
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -29,8 +40,8 @@ import numpy as np
 from .. import __version__
 from ..control.base import Controller
 from ..exceptions import ControllerError, SimulationError
-from ..metrics import suspension_metrics
 from ..models.plant import Plant
+from ..road import RoadProfile
 from ..validation import check_number
 from .result import SimulationResult
 
@@ -81,7 +92,30 @@ def closed_loop_step(
     ``compile=True`` the Function is generated as C and compiled by the
     system's C compiler (CasADi JIT, :data:`JIT_OPTIONS`).
     """
-    step = rk4_step(plant, dt)
+    args = _period_graph(plant, controller, rk4_step(plant, dt), n_sub)
+    if not compile:
+        return ca.Function(*args)
+    try:
+        fun = ca.Function(*args, JIT_OPTIONS)
+        fun(*[ca.DM.zeros(fun.sparsity_in(i)) for i in range(fun.n_in())])
+    except RuntimeError as exc:
+        raise SimulationError(
+            "compile=True needs a C compiler: CasADi's 'shell' JIT plugin calls gcc, which "
+            "must be on PATH (or use compile=False); compilation failed: "
+            f"{str(exc).splitlines()[-1][:200]}"
+        ) from None
+    return fun
+
+
+def _period_graph(
+    plant: Plant, controller: Controller, plant_step: ca.Function, n_sub: int
+) -> tuple[Any, ...]:
+    """The arguments of ``casadi.Function`` for one controller period.
+
+    ``plant_step`` is any ``(x, u, z) -> x_next`` Function over one plant step
+    with ``z = [z_r at step start, dz_r over the step]``, :func:`rk4_step`
+    today: the seam where another integrator plugs in.
+    """
     xp = ca.SX.sym("xp", plant.n_states)
     xc = ca.SX.sym("xc", controller.n_states)
     u_prev = ca.SX.sym("u_prev", plant.n_inputs)
@@ -95,26 +129,14 @@ def closed_loop_step(
     for j in range(n_sub):
         xs.append(x)
         ys.append(plant.outputs(x, u, Z[:, j]))
-        x = step(x, u, Z[:, j])
-    args = (
+        x = plant_step(x, u, Z[:, j])
+    return (
         "closed_loop_step",
         [xp, xc, u_prev, Z, r, noise],
         [x, xc_next, u, ca.horzcat(*ys), ca.horzcat(*xs), aux],
         ["xp", "xc", "u_prev", "Z", "r", "noise"],
         ["xp_next", "xc_next", "u", "Y", "X", "aux"],
     )
-    if not compile:
-        return ca.Function(*args)
-    try:
-        fun = ca.Function(*args, JIT_OPTIONS)
-        fun(*[ca.DM.zeros(fun.sparsity_in(i)) for i in range(fun.n_in())])
-    except RuntimeError as exc:
-        raise SimulationError(
-            "compile=True needs a C compiler: CasADi's 'shell' JIT plugin calls gcc, which "
-            "must be on PATH (or use compile=False); compilation failed: "
-            f"{str(exc).splitlines()[-1][:200]}"
-        ) from None
-    return fun
 
 
 def rollout_function(
@@ -143,7 +165,13 @@ BLOCK_PERIODS = 1000
 
 
 def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int,
-           compile: bool):
+           compile: bool) -> ca.Function:
+    """The roll-out Function of one block, built once per process and reused.
+
+    Keyed by the identity of ``plant`` and ``controller`` (kept alive by the
+    cache so that an id cannot be reused) and the grid; at most
+    :data:`_CACHE_SIZE` entries, least recently used dropped first.
+    """
     key = (id(plant), id(controller), dt, n_sub, n_periods, compile)
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is plant and hit[1] is controller:
@@ -157,6 +185,119 @@ def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_period
 
 
 _check_number = functools.partial(check_number, error=SimulationError)
+
+
+class _RoadOnGrid(NamedTuple):
+    """The road on the plant grid ``t_k = k dt``, ``k = 0 .. n_plant``, of one run."""
+
+    time: np.ndarray
+    """(n_plant + 1,) grid times (s)."""
+    height: np.ndarray
+    """(n_plant + 1,) road height ``z_r`` at the grid (m)."""
+    segments: np.ndarray
+    """(2, n_plant) ``z_r`` at each plant step start (m) and ``dz_r`` over the step (m/s)."""
+    n_ctrl: int
+    """Controller periods of the run; ``n_plant = n_ctrl * n_sub``."""
+
+
+class _BlockInputs(NamedTuple):
+    """Roll-out inputs padded to ``n_blocks`` whole blocks of ``block`` periods."""
+
+    segments: np.ndarray
+    """(2, n_blocks * block * n_sub) road segments, level road past the run's end."""
+    reference: np.ndarray
+    """(n_r, n_blocks * block) controller reference, the last one held past the end."""
+    noise: np.ndarray
+    """(n_y, n_blocks * block) measurement noise."""
+    block: int
+    n_blocks: int
+
+
+def _check_pair(plant: Plant, controller: Controller, dt: float) -> int:
+    """Check that ``controller`` drives ``plant`` at a whole number of steps ``dt``.
+
+    Returns the plant steps per controller period, ``n_sub``.
+    """
+    if controller.measurement_names != plant.output_names:
+        raise ControllerError(
+            f"controller {controller.name!r} was built for another plant: its measurements "
+            f"do not match the outputs of {plant.name!r}; build it with this plant"
+        )
+    if len(controller.command_names) != plant.n_inputs:
+        raise ControllerError(
+            f"controller {controller.name!r} commands {len(controller.command_names)} "
+            f"signal(s) but plant {plant.name!r} takes {plant.n_inputs} input(s) "
+            f"({', '.join(plant.input_names)})"
+        )
+    ratio = controller.period / dt
+    n_sub = int(round(ratio))
+    if n_sub < 1 or abs(ratio - n_sub) > 1e-9 * max(1.0, ratio):
+        raise SimulationError(
+            f"controller period {controller.period} s must be an integer multiple of "
+            f"dt = {dt} s; choose dt = period / k"
+        )
+    return n_sub
+
+
+def _check_road(road: Any) -> RoadProfile:
+    """Return ``road`` if it is a :class:`~suspension_ocp.road.RoadProfile`, else raise."""
+    if not isinstance(road, RoadProfile):
+        raise SimulationError(
+            "road must be a suspension_ocp.road.RoadProfile (height z_r in m on a uniform "
+            f"time grid from 0 s, and the speed in m/s); got {type(road).__name__}; build "
+            "one with iso8608_road, bump_road, measured_road, flat_road or "
+            "RoadProfile(time=..., height=..., speed=...) from suspension_ocp.road"
+        )
+    return road
+
+
+def _sample_road(road: Any, dt: float, period: float, n_sub: int,
+                 duration: float | None) -> _RoadOnGrid:
+    """The road on the plant grid over the run's whole controller periods.
+
+    The road is linear between its samples, so the segments' heights and
+    slopes are exact at every RK4 stage. ``duration`` (s, default the road's)
+    is rounded down to whole periods and must not run past the road.
+    """
+    road = _check_road(road)
+    road_end = road.duration
+    duration = road_end if duration is None else _check_number("duration", duration, "seconds")
+    if duration > road_end + 1e-9:
+        raise SimulationError(
+            f"duration {duration} s is longer than the road ({road_end} s); generate a "
+            "longer road or shorten the run"
+        )
+    n_ctrl = int(math.floor(duration / period + 1e-9))
+    if n_ctrl < 1:
+        raise SimulationError(
+            f"duration {duration} s is shorter than one controller period ({period} s)"
+        )
+    t_grid = np.arange(n_ctrl * n_sub + 1) * dt
+    z = np.interp(t_grid, road.time, road.height)
+    return _RoadOnGrid(t_grid, z, np.vstack([z[:-1], np.diff(z) / dt]), n_ctrl)
+
+
+def _initial_state(plant: Plant, x0: Any) -> np.ndarray:
+    """The plant state at t = 0: ``x0``, or the plant's equilibrium if None."""
+    xp0 = plant.x_eq if x0 is None else np.asarray(x0, float).ravel()
+    if xp0.size != plant.n_states:
+        raise SimulationError(f"x0 must have {plant.n_states} entries; got {xp0.size}")
+    return xp0
+
+
+def _reference_matrix(controller: Controller, reference: Any, n_ctrl: int) -> np.ndarray:
+    """(n_r, n_ctrl) reference per controller sample: zero, constant or given per sample."""
+    n_r = len(controller.reference_names)
+    if reference is None:
+        return np.zeros((n_r, n_ctrl))
+    ref = np.asarray(reference, float)
+    if ref.ndim <= 1 and ref.size == n_r:
+        return np.tile(ref.reshape(n_r, 1), (1, n_ctrl))
+    if ref.shape == (n_ctrl, n_r):
+        return ref.T
+    raise SimulationError(
+        f"reference must have shape ({n_r},) or ({n_ctrl}, {n_r}); got {ref.shape}"
+    )
 
 
 def _noise_matrix(plant: Plant, sensor_noise: Mapping[str, float] | None,
@@ -174,10 +315,126 @@ def _noise_matrix(plant: Plant, sensor_noise: Mapping[str, float] | None,
             f"sensor_noise[{name!r}]", std, "(output units)", minimum=0.0, strict=False)
     return out
 
+
+def _block_inputs(plant: Plant, road: _RoadOnGrid, reference: np.ndarray, n_sub: int,
+                  sensor_noise: Mapping[str, float] | None,
+                  rng: np.random.Generator | None) -> _BlockInputs:
+    """Road segments, reference and noise of the run, padded to whole blocks.
+
+    Every block has :data:`BLOCK_PERIODS` periods (or the whole run if
+    shorter), so one cached Function serves them all; the padding periods run
+    on a level road at the last height and are cut off by :func:`_assemble`.
+    The noise is drawn for the padded length, output by output.
+    """
+    n_ctrl = road.n_ctrl
+    block = min(BLOCK_PERIODS, n_ctrl)
+    n_blocks = math.ceil(n_ctrl / block)
+    pad = n_blocks * block - n_ctrl
+    Z, R = road.segments, reference
+    if pad:
+        level = np.vstack([np.full(pad * n_sub, road.height[-1]), np.zeros(pad * n_sub)])
+        Z = np.hstack([Z, level])
+        R = np.hstack([R, np.repeat(R[:, -1:], pad, axis=1)])
+    noise = _noise_matrix(plant, sensor_noise, rng, n_blocks * block)
+    return _BlockInputs(Z, R, noise, block, n_blocks)
+
+
+def _roll_out(fun: ca.Function, inputs: _BlockInputs, n_sub: int,
+              start: tuple[Any, Any, Any]) -> tuple[list[tuple[np.ndarray, ...]], float]:
+    """Evaluate ``fun`` block after block, carrying the state; stop at a non-finite state.
+
+    ``start`` is ``(plant state, controller state, previous command)``.
+    Returns the ``(U, Y, X, AUX)`` arrays of each block evaluated and the wall
+    time of the loop (s).
+    """
+    block = inputs.block
+    xp, xc, up = start
+    chunks: list[tuple[np.ndarray, ...]] = []
+    t0 = _time.perf_counter()
+    for b in range(inputs.n_blocks):
+        cols = slice(b * block * n_sub, (b + 1) * block * n_sub)
+        periods = slice(b * block, (b + 1) * block)
+        XP, XC, U, Y, X, AUX = fun(xp, xc, up, inputs.segments[:, cols],
+                                   inputs.reference[:, periods], inputs.noise[:, periods])
+        X = np.array(X)
+        chunks.append((np.array(U), np.array(Y), X, np.array(AUX)))
+        if not np.all(np.isfinite(X)):
+            break
+        xp, xc, up = XP[:, -1], XC[:, -1], U[:, -1]
+    return chunks, _time.perf_counter() - t0
+
+
+def _assemble(chunks: list[tuple[np.ndarray, ...]], plant: Plant, controller: Controller,
+              n_ctrl: int, n_sub: int, block: int, dt: float) -> tuple[np.ndarray, ...]:
+    """States, outputs, held commands and aux on the plant grid, padding cut off.
+
+    Returns ``(X, Y, U, A)``, each (n_plant, n). Raises SimulationError with the
+    time of the first non-finite state.
+    """
+    n_plant = n_ctrl * n_sub
+    U, Y, X, AUX = (np.hstack([c[i] for c in chunks]) for i in range(4))
+    X = X.T[:n_plant]
+    Y = Y.T[:n_plant]
+    n_done = len(chunks) * block
+    U = np.repeat(U.reshape(plant.n_inputs, n_done).T[:n_ctrl], n_sub, axis=0)
+    A = np.repeat(AUX.reshape(len(controller.aux_names), n_done).T[:n_ctrl], n_sub, axis=0)
+    bad = ~np.all(np.isfinite(X), axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SimulationError(
+            f"integration failed at t = {k * dt:.6g} s: the state became NaN or inf; "
+            f"reduce dt (now {dt} s) or check the parameters"
+        )
+    return X, Y, U, A
+
+
+def _metadata(plant: Plant, controller: Controller, road: RoadProfile, *, dt: float,
+              duration: float, wall: float, compile: bool,
+              sensor_noise: Mapping[str, float] | None) -> dict[str, Any]:
+    """What the run was: package, plant, parameters, controller, road, steps, limits.
+
+    ``travel_limit_m``, ``static_wheel_load_N`` and ``dt_s`` are what
+    :meth:`SimulationResult.compute_metrics` judges the run against.
+    """
+    vehicle = plant.params["vehicle"]
+    return {
+        "package": "suspension_ocp",
+        "version": __version__,
+        "plant": plant.name,
+        "plant_notes": list(plant.notes),
+        "params": {k: v.to_dict() for k, v in plant.params.items() if hasattr(v, "to_dict")},
+        "controller": controller.name,
+        "controller_settings": dict(controller.settings),
+        "road": {"name": road.name, "speed_m_s": road.speed, **road.metadata},
+        "dt_s": dt,
+        "controller_period_s": controller.period,
+        "duration_s": duration,
+        "travel_limit_m": vehicle.travel_limit,
+        "static_wheel_load_N": vehicle.static_wheel_load,
+        "wall_time_s": wall,
+        "compiled": bool(compile),
+        "sensor_noise": dict(sensor_noise or {}),
+    }
+
+
+def _result(plant: Plant, controller: Controller, road: _RoadOnGrid,
+            signals: tuple[np.ndarray, ...], metadata: dict[str, Any]) -> SimulationResult:
+    """The frozen result of ``signals = (X, Y, U, A)``, metrics computed by the result."""
+    X, Y, U, A = signals
+    result = SimulationResult(
+        time=road.time[:-1], states=X, outputs=Y, commands=U, aux=A,
+        road_height=road.height[:-1],
+        state_names=plant.state_names, output_names=plant.output_names,
+        command_names=controller.command_names, aux_names=controller.aux_names,
+        metrics={}, metadata=metadata,
+    )
+    return dataclasses.replace(result, metrics=result.compute_metrics())
+
+
 def simulate(
     plant: Plant,
     controller: Controller,
-    road: Any,
+    road: RoadProfile,
     *,
     dt: float = 1e-3,
     duration: float | None = None,
@@ -196,7 +453,11 @@ def simulate(
     controller : Controller
         Built for this plant (its measurement labels are the plant's outputs).
     road : RoadProfile
-        Road height as the vehicle meets it (``.time`` in s, ``.height`` in m).
+        Road height as the vehicle meets it, from
+        :func:`~suspension_ocp.road.iso8608_road`,
+        :func:`~suspension_ocp.road.bump_road`,
+        :func:`~suspension_ocp.road.measured_road`,
+        :func:`~suspension_ocp.road.flat_road` or built directly.
     dt : float
         Fixed RK4 step (s), default 1 ms. The controller period must be an
         integer multiple of it.
@@ -224,139 +485,26 @@ def simulate(
     Returns
     -------
     SimulationResult
+        With :attr:`~SimulationResult.metrics` from
+        :meth:`~SimulationResult.compute_metrics` over the whole run.
+
+    Raises
+    ------
+    ControllerError
+        If ``controller`` was built for another plant.
+    SimulationError
+        For a ``road`` that is not a ``RoadProfile``, a bad step, duration,
+        ``x0``, ``reference`` or noise request, or a failed integration.
     """
     dt = _check_number("dt", dt, "seconds")
-    if controller.measurement_names != plant.output_names:
-        raise ControllerError(
-            f"controller {controller.name!r} was built for another plant: its measurements "
-            f"do not match the outputs of {plant.name!r}; build it with this plant"
-        )
-    if len(controller.command_names) != plant.n_inputs:
-        raise ControllerError(
-            f"controller {controller.name!r} commands {len(controller.command_names)} "
-            f"signal(s) but plant {plant.name!r} takes {plant.n_inputs} input(s) "
-            f"({', '.join(plant.input_names)})"
-        )
-    ratio = controller.period / dt
-    n_sub = int(round(ratio))
-    if n_sub < 1 or abs(ratio - n_sub) > 1e-9 * max(1.0, ratio):
-        raise SimulationError(
-            f"controller period {controller.period} s must be an integer multiple of "
-            f"dt = {dt} s; choose dt = period / k"
-        )
-    t_road = np.asarray(road.time, float)
-    z_road = np.asarray(road.height, float)
-    road_end = float(t_road[-1])
-    duration = road_end if duration is None else _check_number("duration", duration, "seconds")
-    if duration > road_end + 1e-9:
-        raise SimulationError(
-            f"duration {duration} s is longer than the road ({road_end} s); generate a "
-            "longer road or shorten the run"
-        )
-    n_ctrl = int(math.floor(duration / controller.period + 1e-9))
-    if n_ctrl < 1:
-        raise SimulationError(
-            f"duration {duration} s is shorter than one controller period "
-            f"({controller.period} s)"
-        )
-    n_plant = n_ctrl * n_sub
-    t_grid = np.arange(n_plant + 1) * dt
-    z = np.interp(t_grid, t_road, z_road)
-    Z = np.vstack([z[:-1], np.diff(z) / dt])
-
-    xp0 = plant.x_eq if x0 is None else np.asarray(x0, float).ravel()
-    if xp0.size != plant.n_states:
-        raise SimulationError(f"x0 must have {plant.n_states} entries; got {xp0.size}")
-    n_r = len(controller.reference_names)
-    if reference is None:
-        R = np.zeros((n_r, n_ctrl))
-    else:
-        ref = np.asarray(reference, float)
-        if ref.ndim <= 1 and ref.size == n_r:
-            R = np.tile(ref.reshape(n_r, 1), (1, n_ctrl))
-        elif ref.shape == (n_ctrl, n_r):
-            R = ref.T
-        else:
-            raise SimulationError(
-                f"reference must have shape ({n_r},) or ({n_ctrl}, {n_r}); got {ref.shape}"
-            )
-
-    block = min(BLOCK_PERIODS, n_ctrl)
-    n_blocks = math.ceil(n_ctrl / block)
-    pad = n_blocks * block - n_ctrl  # extra periods on a flat road, cut off below
-    if pad:
-        Z = np.hstack([Z, np.vstack([np.full(pad * n_sub, z[-1]), np.zeros(pad * n_sub)])])
-        R = np.hstack([R, np.repeat(R[:, -1:], pad, axis=1)])
-    noise = _noise_matrix(plant, sensor_noise, rng, n_blocks * block)
-    fun = _block(plant, controller, dt, n_sub, block, bool(compile))
-    xp, xc, up = xp0, controller.x0, plant.u_eq
-    chunks: list[tuple[np.ndarray, ...]] = []
-    t0 = _time.perf_counter()
-    for b in range(n_blocks):
-        cols = slice(b * block * n_sub, (b + 1) * block * n_sub)
-        periods = slice(b * block, (b + 1) * block)
-        XP, XC, U, Y, X, AUX = fun(xp, xc, up, Z[:, cols], R[:, periods], noise[:, periods])
-        X = np.array(X)
-        chunks.append((np.array(U), np.array(Y), X, np.array(AUX)))
-        if not np.all(np.isfinite(X)):
-            break
-        xp, xc, up = XP[:, -1], XC[:, -1], U[:, -1]
-    wall = _time.perf_counter() - t0
-    U, Y, X, AUX = (np.hstack([c[i] for c in chunks]) for i in range(4))
-    X = X.T[:n_plant]
-    Y = Y.T[:n_plant]
-    n_done = len(chunks) * block
-    U = np.repeat(U.reshape(plant.n_inputs, n_done).T[:n_ctrl], n_sub, axis=0)
-    A = np.repeat(AUX.reshape(len(controller.aux_names), n_done).T[:n_ctrl], n_sub, axis=0)
-    bad = ~np.all(np.isfinite(X), axis=1)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise SimulationError(
-            f"integration failed at t = {k * dt:.6g} s: the state became NaN or inf; "
-            f"reduce dt (now {dt} s) or check the parameters"
-        )
-    time = t_grid[:-1]
-    vehicle = plant.params["vehicle"]
-    partial = SimulationResult(
-        time=time, states=X, outputs=Y, commands=U, aux=A, road_height=z[:-1],
-        state_names=plant.state_names, output_names=plant.output_names,
-        command_names=controller.command_names, aux_names=controller.aux_names,
-        metrics={}, metadata={},
-    )
-    sat = partial._saturation()
-    metrics = suspension_metrics(
-        body_accel=partial.signal("body_accel"),
-        suspension_deflection=partial.signal("suspension_deflection"),
-        dynamic_tire_load=partial.signal("dynamic_tire_load"),
-        travel_limit=vehicle.travel_limit,
-        static_wheel_load=vehicle.static_wheel_load,
-        actuator_force=partial.actuator_force(),
-        saturated=np.zeros(time.size) if sat is None else sat,  # no flag: never saturates
-        dt=dt,
-    )
-    metadata = {
-        "package": "suspension_ocp",
-        "version": __version__,
-        "plant": plant.name,
-        "plant_notes": list(plant.notes),
-        "params": {k: v.to_dict() for k, v in plant.params.items() if hasattr(v, "to_dict")},
-        "controller": controller.name,
-        "controller_settings": dict(controller.settings),
-        "road": {"name": getattr(road, "name", "road"),
-                 "speed_m_s": getattr(road, "speed", None),
-                 **dict(getattr(road, "metadata", {}) or {})},
-        "dt_s": dt,
-        "controller_period_s": controller.period,
-        "duration_s": n_plant * dt,
-        "travel_limit_m": vehicle.travel_limit,
-        "static_wheel_load_N": vehicle.static_wheel_load,
-        "wall_time_s": wall,
-        "compiled": bool(compile),
-        "sensor_noise": dict(sensor_noise or {}),
-    }
-    return SimulationResult(
-        time=time, states=X, outputs=Y, commands=U, aux=A, road_height=z[:-1],
-        state_names=plant.state_names, output_names=plant.output_names,
-        command_names=controller.command_names, aux_names=controller.aux_names,
-        metrics=metrics, metadata=metadata,
-    )
+    n_sub = _check_pair(plant, controller, dt)
+    grid = _sample_road(road, dt, controller.period, n_sub, duration)
+    xp0 = _initial_state(plant, x0)
+    R = _reference_matrix(controller, reference, grid.n_ctrl)
+    inputs = _block_inputs(plant, grid, R, n_sub, sensor_noise, rng)
+    fun = _block(plant, controller, dt, n_sub, inputs.block, bool(compile))
+    chunks, wall = _roll_out(fun, inputs, n_sub, (xp0, controller.x0, plant.u_eq))
+    signals = _assemble(chunks, plant, controller, grid.n_ctrl, n_sub, inputs.block, dt)
+    metadata = _metadata(plant, controller, road, dt=dt, duration=grid.n_ctrl * n_sub * dt,
+                         wall=wall, compile=compile, sensor_noise=sensor_noise)
+    return _result(plant, controller, grid, signals, metadata)

@@ -56,7 +56,7 @@ from ..exceptions import ParameterError
 from ..models.coupled import actuator_report, hydraulic_quarter_car, recommended_step
 from ..models.hydraulic import ActuatorParams, hydraulic_expressions, operating_point
 from ..params import VehicleParams
-from ..road import RoadProfile
+from ..road import flat_road
 from ..sim.result import SimulationResult
 from ..sim.simulate import simulate
 from ..validation import check_number
@@ -169,9 +169,9 @@ def force_step_response(
     inner = force_loop(plant, k_p=k_p, period=period, feedforward=False)
     outer = _step_demand(plant, level=step, t_on=STEP_TIME, period=period)
     controller = cascade(outer, inner, name="force_step_loop")
-    road = RoadProfile(time=np.array([0.0, duration]), height=np.zeros(2), speed=10.0,
-                       name="flat")
-    result = simulate(plant, controller, road, dt=dt, duration=duration)
+    # No duration= : the run ends at the last whole period within the road, which
+    # ends at the last multiple of dt <= duration, i.e. the last whole period <= duration.
+    result = simulate(plant, controller, flat_road(duration, dt), dt=dt)
     meta = dict(result.metadata)
     meta["label"] = f"force loop, k_p = {k_p:g} 1/s"
     meta["force_step"] = {"k_p": float(k_p), "step": step, "step_time": STEP_TIME}
