@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from suspension_ocp.control.passive import passive
+from suspension_ocp.control.base import cascade
+from suspension_ocp.control.passive import ideal_force, passive
 from suspension_ocp.control.state_feedback import state_feedback
 from suspension_ocp.road import bump_road
 from suspension_ocp.sim.simulate import simulate
@@ -139,7 +140,7 @@ def test_numpy_state_feedback_with_saturation_agrees_with_simulate(plant, bump):
     law = bench.numpy_controller(ctrl, plant)
     assert law is not None  # recognised as a static state feedback, not the CasADi fallback
     run = _baseline(plant, ctrl, bump, law)
-    res = simulate(plant, ctrl, bump, dt=DT)
+    res = simulate(plant, cascade(ctrl, ideal_force(plant, period=DT)), bump, dt=DT)
     force = res.signal("actuator_force")
     assert np.sum(np.isclose(np.abs(force), 2.0e4, rtol=1e-12)) > 10
     # same bound as the passive loop: within a period u is constant, the plant is
@@ -226,7 +227,8 @@ def test_numpy_fuzzy_pid_reproduces_compiled_fpl_step(plant, bump):
     # the previous command, so a timing slip would show here. Bound: RK4 on the
     # open-loop plant between samples (u held) plus solve_ivp, as above (the 2 s
     # bound is larger than the 0.7 s one, so it holds here too)
-    res = simulate(plant, ctrl, bump, dt=DT, duration=duration)
+    res = simulate(plant, cascade(ctrl, ideal_force(plant, period=DT)), bump, dt=DT,
+                   duration=duration)
     i_a = plant.output_index("body_accel")
     a_sim = res.outputs[:, i_a]
     bound = _rk4_bound(plant) + round(DURATION / DT) * RTOL

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from suspension_ocp.control.base import make_controller
-from suspension_ocp.control.passive import passive
+from suspension_ocp.control.base import cascade, make_controller
+from suspension_ocp.control.passive import ideal_force, passive
 from suspension_ocp.control.state_feedback import state_feedback
 from suspension_ocp.exceptions import ControllerError, SimulationError
 from suspension_ocp.road import bump_road, flat_road, iso8608_road, road_roughness
@@ -169,6 +169,7 @@ def clipped_run(plant):
     """Skyhook (c_sky = 1e5 N s/m) clipped at 20 kN on the bump: saturates on it."""
     K = np.array([[0.0, 0.0, 1.0e5, 0.0]])
     ctrl = state_feedback(plant, K, period=1e-3, force_limit=2.0e4, name="skyhook")
+    ctrl = cascade(ctrl, ideal_force(plant, period=1e-3), name="skyhook")
     return simulate(plant, ctrl, bump_road(speed=10.0, duration=3.0, dt=1e-3))
 
 

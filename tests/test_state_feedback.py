@@ -7,6 +7,8 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
+from suspension_ocp.control.base import cascade
+from suspension_ocp.control.passive import ideal_force
 from suspension_ocp.control.state_feedback import lqg, state_feedback
 from suspension_ocp.exceptions import ControllerError
 from suspension_ocp.models.quarter_car import QUARTER_CAR_OUTPUTS, quarter_car
@@ -189,7 +191,7 @@ def test_lqg_in_the_simulator_matches_the_exact_discrete_loop(design):
     ctrl = lqg(plant, lqr_result=res, kalman_result=kf, period=T)
     flat = flat_road(0.5, T)
     x0 = np.array([0.02, 0.003, 0.1, -0.2])
-    out = simulate(plant, ctrl, flat, dt=T, x0=x0)
+    out = simulate(plant, cascade(ctrl, ideal_force(plant, period=T)), flat, dt=T, x0=x0)
     # Reference: exact ZOH plant, the same controller, the simulator's timing.
     Ad, Bd = _zoh(sys.A, sys.B, T)
     x, xc, u_prev = x0.copy(), ctrl.x0.copy(), np.zeros(1)
@@ -202,6 +204,6 @@ def test_lqg_in_the_simulator_matches_the_exact_discrete_loop(design):
     # RK4 at 1 ms on the 21 Hz wheel mode: local error ~(0.13)^5/120 per step; 1e-4 of
     # the peak covers 500 steps of it. A one-sample timing slip moves it by up to 23 % of the peak.
     forces = np.array(forces)
-    np.testing.assert_allclose(out.signal("force_demand"), forces,
+    np.testing.assert_allclose(out.signal("actuator_force"), forces,
                                atol=1e-4 * np.abs(forces).max())
     np.testing.assert_allclose(out.states, np.array(states), atol=1e-4 * np.abs(x0).max())

@@ -40,6 +40,7 @@ import numpy as np
 from .. import __version__
 from ..control.base import Controller
 from ..exceptions import ControllerError, SimulationError
+from ..labels import is_force_demand, plain_labels
 from ..models.plant import Plant
 from ..road import RoadProfile
 from ..validation import check_number
@@ -228,6 +229,15 @@ def _check_pair(plant: Plant, controller: Controller, dt: float) -> int:
             f"controller {controller.name!r} commands {len(controller.command_names)} "
             f"signal(s) but plant {plant.name!r} takes {plant.n_inputs} input(s) "
             f"({', '.join(plant.input_names)})"
+        )
+    if plain_labels(controller.command_names) != plain_labels(plant.input_names):
+        hint = (" (an outer controller's force demand goes through an inner block: "
+                "cascade(outer, ideal_force(plant)) or cascade(outer, force_loop(plant, ...)))"
+                if any(is_force_demand(c) for c in controller.command_names) else "")
+        raise ControllerError(
+            f"controller {controller.name!r} commands {list(controller.command_names)} but "
+            f"plant {plant.name!r} takes {list(plant.input_names)}; the labels must match"
+            + hint
         )
     ratio = controller.period / dt
     n_sub = int(round(ratio))
