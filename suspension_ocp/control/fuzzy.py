@@ -54,6 +54,7 @@ __all__ = [
     "trimf",
     "label_index",
     "load_rule_base",
+    "as_rule_base",
     "paper_rule_bases",
     "mamdani_function",
     "fuzzy_inference",
@@ -167,7 +168,19 @@ class FuzzySets:
         return (hi - lo) / (len(FUZZY_LABELS) - 1)
 
     def abc(self, label: str) -> tuple[float, float, float]:
-        """``[a, b, c]`` of ``label`` for :func:`trimf` (end sets: ``[-6, -6, -4]``...)."""
+        """``[a, b, c]`` of ``label`` for :func:`trimf` (end sets: ``[-6, -6, -4]``...).
+
+        Parameters
+        ----------
+        label : str
+            Linguistic label, one of :data:`FUZZY_LABELS` (``ZO`` reads as ``ZE``).
+
+        Returns
+        -------
+        tuple of float
+            Left foot, peak and right foot, in universe units; an end set has
+            its peak on the universe's edge.
+        """
         k = label_index(label)
         c = self.centres
         lo, hi = self.universe
@@ -177,7 +190,20 @@ class FuzzySets:
         return float(a), float(b), float(cc)
 
     def membership(self, x: Any, label: str) -> Any:
-        """Membership of ``x`` in set ``label`` (numpy or CasADi), shoulders at the ends."""
+        """Membership of ``x`` in set ``label`` (numpy or CasADi), shoulders at the ends.
+
+        Parameters
+        ----------
+        x : array_like or casadi.SX/MX/DM
+            Points, in universe units.
+        label : str
+            Linguistic label, one of :data:`FUZZY_LABELS` (``ZO`` reads as ``ZE``).
+
+        Returns
+        -------
+        ndarray or casadi expression
+            Membership values in ``[0, 1]``, the shape of ``x``.
+        """
         k = label_index(label)
         sym = _is_symbolic(x)
         fmin, fmax, fabs = (ca.fmin, ca.fmax, ca.fabs) if sym else (
@@ -191,7 +217,18 @@ class FuzzySets:
         return fmax(1.0 - fabs(x - c) / w, 0.0)
 
     def memberships(self, x: Any) -> list[Any]:
-        """Memberships of ``x`` in NB..PB, as a list of seven values or expressions."""
+        """Memberships of ``x`` in NB..PB, as a list of seven values or expressions.
+
+        Parameters
+        ----------
+        x : array_like or casadi.SX/MX/DM
+            Points, in universe units.
+
+        Returns
+        -------
+        list
+            Seven membership arrays or expressions, NB first; they sum to 1.
+        """
         return [self.membership(x, lab) for lab in FUZZY_LABELS]
 
 
@@ -210,7 +247,23 @@ def _check_universe(universe: Sequence[float]) -> tuple[float, float]:
 
 
 def label_index(label: str) -> int:
-    """Index 0..6 of a linguistic label (``ZO`` is read as ``ZE``)."""
+    """Index 0..6 of a linguistic label (``ZO`` is read as ``ZE``).
+
+    Parameters
+    ----------
+    label : str
+        One of :data:`FUZZY_LABELS`, any case, surrounding blanks ignored.
+
+    Returns
+    -------
+    int
+        Position in :data:`FUZZY_LABELS` (0 = NB .. 6 = PB).
+
+    Raises
+    ------
+    ControllerError
+        If ``label`` is not a known label.
+    """
     key = _ALIASES.get(str(label).strip().upper(), str(label).strip().upper())
     if key not in FUZZY_LABELS:
         raise ControllerError(
@@ -267,7 +320,22 @@ class RuleBase:
     def from_labels(
         cls, name: str, table: Sequence[Sequence[str]], *, source: str = ""
     ) -> RuleBase:
-        """Build from a 7 x 7 table of labels (rows ec = NB..PB, columns e = NB..PB)."""
+        """Build from a 7 x 7 table of labels (rows ec = NB..PB, columns e = NB..PB).
+
+        Parameters
+        ----------
+        name : str
+            Identifier of the output, e.g. ``"delta_kp"``.
+        table : sequence of sequence of str
+            ``table[i][j]`` is the consequent label for ``ec`` =
+            ``FUZZY_LABELS[i]`` and ``e`` = ``FUZZY_LABELS[j]``.
+        source : str
+            Where the table comes from.
+
+        Returns
+        -------
+        RuleBase
+        """
         return cls(name, tuple(tuple(label_index(v) for v in row) for row in table), source)
 
     @property
@@ -276,7 +344,20 @@ class RuleBase:
         return tuple(tuple(FUZZY_LABELS[v] for v in row) for row in self.consequents)
 
     def consequent(self, *, e: str, ec: str) -> str:
-        """Consequent label of the rule ``IF e is <e> AND ec is <ec>``."""
+        """Consequent label of the rule ``IF e is <e> AND ec is <ec>``.
+
+        Parameters
+        ----------
+        e : str
+            Label of the error (the table's column).
+        ec : str
+            Label of the error rate (the table's row).
+
+        Returns
+        -------
+        str
+            The consequent label, one of :data:`FUZZY_LABELS`.
+        """
         return FUZZY_LABELS[self.consequents[label_index(ec)][label_index(e)]]
 
     def to_csv(self) -> str:
@@ -400,7 +481,26 @@ def paper_rule_bases() -> tuple[RuleBase, RuleBase, RuleBase]:
     return kp, ki, kd
 
 
-def _as_rule_base(rb: RuleBase | str | Path) -> RuleBase:
+def as_rule_base(rb: RuleBase | str | Path) -> RuleBase:
+    """Return ``rb`` as a :class:`RuleBase`, loading it if it is a name or a path.
+
+    Parameters
+    ----------
+    rb : RuleBase, str or Path
+        A rule base (returned as is), the name of a packaged one (``"delta_kp"``,
+        ``"delta_ki"``, ``"delta_kd"``) or the path of a CSV file (see
+        :func:`load_rule_base`).
+
+    Returns
+    -------
+    RuleBase
+
+    Raises
+    ------
+    ControllerError
+        If ``rb`` is of another type, or names no packaged rule base nor a
+        readable, well-formed CSV file.
+    """
     if isinstance(rb, RuleBase):
         return rb
     if isinstance(rb, (str, Path)):
@@ -492,7 +592,7 @@ def mamdani_function(
     -------
     casadi.Function
     """
-    rbs = [_as_rule_base(rb) for rb in rule_bases]
+    rbs = [as_rule_base(rb) for rb in rule_bases]
     if not rbs:
         raise ControllerError("rule_bases must hold at least one rule base; got none")
     names = [rb.name for rb in rbs]
@@ -553,7 +653,7 @@ def fuzzy_inference(
     tuple of ndarray
         Three arrays of the broadcast shape of ``e`` and ``ec``.
     """
-    rbs = tuple(_as_rule_base(r) for r in (kp_rules, ki_rules, kd_rules))
+    rbs = tuple(as_rule_base(r) for r in (kp_rules, ki_rules, kd_rules))
     if len({rb.name for rb in rbs}) != 3:
         rbs = tuple(dataclasses.replace(rb, name=f"out{i}") for i, rb in enumerate(rbs))
     if len(input_scales) != 2 or len(output_scales) != 3:

@@ -54,7 +54,7 @@ from .fuzzy import (
     FUZZY_UNIVERSE,
     PAPER_RULE_BASES,
     RuleBase,
-    _as_rule_base,
+    as_rule_base,
     mamdani_function,
 )
 
@@ -189,7 +189,7 @@ class FuzzyPIDGains(ParamsBase):
 def _rule_bases(rule_bases: Sequence[RuleBase | str | Path] | None) -> list[RuleBase]:
     if rule_bases is None:
         rule_bases = PAPER_RULE_BASES
-    rbs = [_as_rule_base(rb) for rb in rule_bases]
+    rbs = [as_rule_base(rb) for rb in rule_bases]
     if len(rbs) != 3:
         raise ControllerError(
             f"rule_bases must be three rule bases (dKp, dKi, dKd); got {len(rbs)}"

@@ -27,6 +27,8 @@ __all__ = [
     "QUARTER_CAR_STATES",
     "QUARTER_CAR_OUTPUTS",
     "quarter_car",
+    "quarter_car_expressions",
+    "check_tire",
     "suspension_forces",
     "paper_printed_matrices",
 ]
@@ -59,7 +61,23 @@ QUARTER_CAR_OUTPUTS = (
 
 
 def check_tire(tire: str) -> str:
-    """Validate a tire model name (:data:`TIRE_MODELS`)."""
+    """Validate a tire model name (:data:`TIRE_MODELS`).
+
+    Parameters
+    ----------
+    tire : str
+        ``"linear"`` or ``"unilateral"``.
+
+    Returns
+    -------
+    str
+        ``tire``, unchanged.
+
+    Raises
+    ------
+    ParameterError
+        If ``tire`` is not one of :data:`TIRE_MODELS`.
+    """
     if tire not in TIRE_MODELS:
         raise ParameterError(f"tire must be one of {', '.join(TIRE_MODELS)}; got {tire!r}")
     return tire
@@ -67,6 +85,17 @@ def check_tire(tire: str) -> str:
 
 def suspension_forces(vehicle: VehicleParams, x, w, *, tire: str = "linear"):
     """Suspension and tire forces of (2) and (7) for state ``x`` and road ``w``.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        Stiffnesses and dampings k_s, c_s, k_t, c_t (Table 4).
+    x : casadi.SX or MX or sequence
+        State (3), ``[z_s - z_u (m), z_u - z_r (m), dz_s (m/s), dz_u (m/s)]``.
+    w : casadi.SX or MX or sequence
+        Road ``[z_r (m), dz_r (m/s)]``.
+    tire : str
+        Tire model, :data:`TIRE_MODELS`.
 
     Returns
     -------
@@ -99,6 +128,27 @@ def quarter_car_expressions(vehicle: VehicleParams, x, force, w, *, tire: str = 
 
     Shared by :func:`quarter_car` and the hydraulic coupled plant, so both
     have the same mechanics (and tire model) and the same first outputs.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        Masses, stiffnesses and dampings (Table 4).
+    x : casadi.SX or MX
+        State (3), ``[z_s - z_u (m), z_u - z_r (m), dz_s (m/s), dz_u (m/s)]``.
+    force : casadi.SX or MX
+        Actuator force F_u (N) about the static load, +F_u on the body and
+        -F_u on the wheel (2).
+    w : casadi.SX or MX
+        Road ``[z_r (m), dz_r (m/s)]``.
+    tire : str
+        Tire model, :data:`TIRE_MODELS`.
+
+    Returns
+    -------
+    xdot : casadi.SX or MX
+        Time derivative of ``x``.
+    y : list of casadi.SX or MX
+        The outputs :data:`QUARTER_CAR_OUTPUTS`, in that order.
     """
     ddz_s, ddz_u, f_dl = _accelerations(vehicle, x, force, w, tire)
     xdot = ca.vertcat(x[2] - x[3], x[3] - w[1], ddz_s, ddz_u)
@@ -151,6 +201,17 @@ def paper_printed_matrices(vehicle: VehicleParams | None = None) -> dict[str, np
     """The state matrices as printed after equations (5) and (6), typos included.
 
     Only for comparison: the project never uses them.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams, optional
+        Defaults to the paper's Table 4.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``"A_ps"`` (passive), ``"A_as"``, ``"B_as"`` (active) and ``"Gamma"``
+        (road velocity input), as printed, in SI units.
     """
     v = VehicleParams.paper() if vehicle is None else vehicle
     ms, mu, ks, cs, kt = (v.sprung_mass, v.unsprung_mass, v.suspension_stiffness,
