@@ -403,7 +403,20 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``suspension-ocp`` console script."""
+    """Entry point of the ``suspension-ocp`` console script.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Command-line arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 1 when a check failed (``margins`` below its
+        bounds), 2 when the library rejected an input (the error is printed on
+        standard error).
+    """
     parser = _build_parser()
     args = parser.parse_args(argv)
     try:

@@ -47,6 +47,8 @@ class ExportedController:
     name : str
         C function name.
     c_file, h_file, manifest : Path
+        The C source, its header and the JSON manifest (signal names, period,
+        initial state, timing of a call).
     """
 
     name: str
@@ -68,6 +70,17 @@ def export_controller(
         Output folder (created).
     name : str, optional
         C identifier of the function; default the controller's step name.
+
+    Returns
+    -------
+    ExportedController
+        The paths written.
+
+    Raises
+    ------
+    ControllerError
+        If ``controller`` is not a :class:`~suspension_ocp.control.base.Controller`
+        or ``name`` is not a C identifier.
     """
     if not isinstance(controller, Controller):
         raise ControllerError(
@@ -106,6 +119,23 @@ def build_shared_library(
 ) -> Path:
     """Compile the exported C into a shared library next to it.
 
+    Parameters
+    ----------
+    exported : ExportedController
+        From :func:`export_controller`; the library is written beside its C file,
+        with the suffix ``.so``.
+    flags : sequence of str
+        Compiler flags, default :data:`STRICT_FLAGS` (C99, every warning an error):
+        the flags the exported code is tested with. ``-fPIC -shared -lm`` are
+        always added.
+    compiler : str
+        Name or path of a C compiler on ``PATH`` (gcc or clang syntax).
+
+    Returns
+    -------
+    Path
+        The shared library.
+
     Raises
     ------
     ControllerError
@@ -124,5 +154,19 @@ def build_shared_library(
 
 
 def load_shared_library(exported: ExportedController, library: str | Path) -> ca.Function:
-    """The compiled step as a CasADi Function (for checking it against Python)."""
+    """The compiled step as a CasADi Function (for checking it against Python).
+
+    Parameters
+    ----------
+    exported : ExportedController
+        The export the library was built from; its ``name`` is the C function
+        looked up in the library.
+    library : str or Path
+        The shared library, from :func:`build_shared_library`.
+
+    Returns
+    -------
+    casadi.Function
+        ``(xc, y, r) -> (xc_next, u, aux)``, as the controller's step.
+    """
     return ca.external(exported.name, str(library))

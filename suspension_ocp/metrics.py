@@ -49,13 +49,46 @@ def _series(name: str, x: Any) -> np.ndarray:
 
 
 def rms(x: Any) -> float:
-    """Root mean square of a uniformly sampled series, ``sqrt(mean(x^2))``."""
+    """Root mean square of a uniformly sampled series, ``sqrt(mean(x^2))``.
+
+    Parameters
+    ----------
+    x : array_like
+        Samples on a uniform time grid, in any unit (flattened); at least one,
+        all finite.
+
+    Returns
+    -------
+    float
+        The RMS, in the unit of ``x``.
+
+    Raises
+    ------
+    SimulationError
+        If ``x`` is empty or holds NaN or inf.
+    """
     arr = _series("series", x)
     return float(np.sqrt(np.mean(arr**2)))
 
 
 def peak(x: Any) -> float:
-    """Largest absolute value of a series."""
+    """Largest absolute value of a series.
+
+    Parameters
+    ----------
+    x : array_like
+        Samples in any unit (flattened); at least one, all finite.
+
+    Returns
+    -------
+    float
+        ``max |x|``, in the unit of ``x``.
+
+    Raises
+    ------
+    SimulationError
+        If ``x`` is empty or holds NaN or inf.
+    """
     return float(np.max(np.abs(_series("series", x))))
 
 
@@ -128,7 +161,29 @@ def suspension_metrics(
 
 
 def decline_ratio(value: float, reference: float) -> float:
-    """Reduction of ``value`` against ``reference`` in percent, as in Table 5."""
+    """Reduction of ``value`` against ``reference`` in percent, as in Table 5.
+
+    ``100 (reference - value) / reference``: positive when ``value`` is smaller.
+
+    Parameters
+    ----------
+    value : float
+        The indicator of the design under test (e.g. an RMS of the active
+        suspension), in the unit of ``reference``.
+    reference : float
+        The same indicator of the reference design (the passive suspension in
+        Table 5); must not be 0.
+
+    Returns
+    -------
+    float
+        The decline ratio (%).
+
+    Raises
+    ------
+    SimulationError
+        If ``reference`` is 0.
+    """
     if reference == 0:
         raise SimulationError("decline ratio undefined: the reference value is 0")
     return 100.0 * (reference - value) / reference

@@ -129,7 +129,23 @@ class ParamsBase:
     def from_dict(cls, data: dict[str, Any], *, base: Self | None = None) -> Self:
         """Build from a dict, filling missing keys from ``base`` (default: the paper's).
 
-        Unknown keys raise :class:`ParameterError` listing the valid ones.
+        Parameters
+        ----------
+        data : dict of str to float
+            ``{field: value}`` in the fields' SI units (as in a TOML table).
+        base : instance of the class, optional
+            Where missing keys come from; default :meth:`default`.
+
+        Returns
+        -------
+        instance of the class
+            Validated like any construction.
+
+        Raises
+        ------
+        ParameterError
+            If ``data`` is not a dict, has unknown keys (the message lists the
+            valid ones) or a value out of its range.
         """
         if not isinstance(data, dict):
             raise ParameterError(
@@ -153,13 +169,41 @@ class ParamsBase:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Self:
-        """Read the ``[toml_table]`` table of a TOML file (missing keys: defaults)."""
+        """Read the ``[toml_table]`` table of a TOML file (missing keys: defaults).
+
+        Parameters
+        ----------
+        path : str or Path
+            A parameter file as :func:`write_toml` writes it; a missing table
+            gives the defaults.
+
+        Returns
+        -------
+        instance of the class
+
+        Raises
+        ------
+        ParameterError
+            As :func:`load_toml` and :meth:`from_dict`.
+        """
         tables = load_toml(path)
         return cls.from_dict(tables.get(cls.toml_table, {}))
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
     """Read a parameter TOML file into ``{table: {key: value}}``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; its tables may be ``vehicle``, ``actuator``, ``impedance``
+        and ``fuzzy_pid``.
+
+    Returns
+    -------
+    dict of str to dict
+        The tables, values as written (not validated: the parameter classes
+        do that in :meth:`ParamsBase.from_dict`).
 
     Raises
     ------
@@ -186,7 +230,20 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def write_toml(path: str | Path, *params: ParamsBase) -> Path:
-    """Write parameter sets to a TOML file, one table each, with units as comments."""
+    """Write parameter sets to a TOML file, one table each, with units as comments.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (overwritten).
+    *params : ParamsBase
+        The parameter sets, each written as its ``toml_table``.
+
+    Returns
+    -------
+    Path
+        The path written.
+    """
     path = Path(path)
     chunks = []
     for p in params:
@@ -209,7 +266,18 @@ def _unit_of(cls: type, name: str) -> str | None:
 
 
 def describe(params: ParamsBase) -> str:
-    """Return a table of every field: name, value, unit and source."""
+    """Return a table of every field: name, value, unit and source.
+
+    Parameters
+    ----------
+    params : ParamsBase
+        Any parameter set.
+
+    Returns
+    -------
+    str
+        One line per field.
+    """
     rows = []
     for f in dataclasses.fields(params):  # type: ignore[arg-type]
         m = f.metadata
@@ -229,24 +297,34 @@ class VehicleParams(ParamsBase):
 
     Table 4 prints the stiffnesses as "kN/m" with values 5.8e6 and 1.96e6; they
     are read as N/m (see docs/paper-reading.md).
+
+    Attributes
+    ----------
+    sprung_mass : float
+        m_s, sprung (body) mass carried by this wheel station (kg).
+    unsprung_mass : float
+        m_u, unsprung (wheel, axle) mass (kg).
+    suspension_stiffness : float
+        k_s, suspension spring stiffness (N/m).
+    suspension_damping : float
+        c_s, suspension viscous damping (N s/m), >= 0.
+    tire_stiffness : float
+        k_t, tire vertical stiffness (N/m).
+    tire_damping : float
+        c_t, tire vertical damping (N s/m), >= 0.
+    travel_limit : float
+        Allowed suspension travel either way from static equilibrium (m).
     """
 
     toml_table: ClassVar[str] = "vehicle"
 
     sprung_mass: float = quantity("kg", _T4 + ": m_s = 5580")
-    """m_s, sprung (body) mass carried by this wheel station (kg)."""
     unsprung_mass: float = quantity("kg", _T4 + ": m_u = 460")
-    """m_u, unsprung (wheel, axle) mass (kg)."""
     suspension_stiffness: float = quantity("N/m", _T4 + ": k_s = 5.8e6 (printed kN/m)")
-    """k_s, suspension spring stiffness (N/m)."""
     suspension_damping: float = quantity("N s/m", _T4 + ": c_s = 8.7e3", strict=False)
-    """c_s, suspension viscous damping (N s/m)."""
     tire_stiffness: float = quantity("N/m", _T4 + ": k_t = 1.96e6 (printed kN/m)")
-    """k_t, tire vertical stiffness (N/m)."""
     tire_damping: float = quantity("N s/m", _T4 + ": c_t = 7.0e3", strict=False)
-    """c_t, tire vertical damping (N s/m)."""
     travel_limit: float = quantity("m", "paper, section 3.2 assumption (2): +/-110 mm")
-    """Allowed suspension travel either way from static equilibrium (m)."""
 
     @classmethod
     def paper(cls) -> VehicleParams:

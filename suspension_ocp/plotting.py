@@ -54,12 +54,23 @@ def plot_time_series(
     Parameters
     ----------
     results : sequence of SimulationResult
+        The runs to overlay; they may have different time grids.
     signals : sequence of str, optional
-        Signal labels; default :data:`DEFAULT_SIGNALS` (those present).
+        Signal labels; default :data:`DEFAULT_SIGNALS` (those present in the
+        first result). A result without a signal is left out of its panel.
     labels : sequence of str, optional
-        Legend entries; default each result's controller name.
+        Legend entries; default each result's ``label`` or controller name.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw on (empty); default a new one.
+    title : str, optional
+        Figure title; default none.
     time_window : (float, float), optional
         Limits of the time axis (s).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
     """
     results = list(results)
     signals = list(signals or [s for s in DEFAULT_SIGNALS if results[0].has_signal(s)])
@@ -83,7 +94,22 @@ def plot_time_series(
 
 
 def plot_road(road: Any, *, fig: Any = None, title: str | None = None) -> Any:
-    """Road height against time, like the paper's Figures 2 and 3."""
+    """Road height against time, like the paper's Figures 2 and 3.
+
+    Parameters
+    ----------
+    road : RoadProfile
+        The road; its height (m) is drawn in mm.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw on (empty); default a new one.
+    title : str, optional
+        Figure title; default the road's name and speed.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
+    """
     if fig is None:
         fig = plt.figure(figsize=(8, 3), layout="constrained")
     ax = fig.subplots()
@@ -107,7 +133,26 @@ def plot_metric_bars(
     fig: Any = None,
     title: str | None = None,
 ) -> Any:
-    """Grouped bars: ``table[controller][metric]`` for each metric."""
+    """Grouped bars: ``table[controller][metric]`` for each metric.
+
+    Parameters
+    ----------
+    table : mapping of str to mapping of str to float
+        ``table[controller][metric]``, e.g. the rows of Table 5; the
+        controllers are drawn in the mapping's order.
+    metrics : sequence of (str, str)
+        ``(metric key, panel title with unit)``, one panel each; default the
+        three RMS indicators of Table 5.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw on (empty); default a new one.
+    title : str, optional
+        Figure title; default none.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
+    """
     if fig is None:
         fig = plt.figure(figsize=(10, 3), layout="constrained")
     axes = fig.subplots(1, len(metrics), squeeze=False)[0]
@@ -133,7 +178,27 @@ def plot_speed_sweep(
     fig: Any = None,
     title: str | None = None,
 ) -> Any:
-    """Grouped bars over speed, like the paper's Figure 8: ``table[controller][metric][i]``."""
+    """Grouped bars over speed, like the paper's Figure 8: ``table[controller][metric][i]``.
+
+    Parameters
+    ----------
+    speeds_kmh : sequence of float
+        Vehicle speeds (km/h), one group of bars each.
+    table : mapping of str to mapping of str to sequence of float
+        ``table[controller][metric][i]`` at ``speeds_kmh[i]``.
+    metrics : sequence of (str, str)
+        ``(metric key, panel title with unit)``, one panel each; default the
+        three RMS indicators of Figure 8.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw on (empty); default a new one.
+    title : str, optional
+        Figure title; default none.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
+    """
     if fig is None:
         fig = plt.figure(figsize=(12, 3.4), layout="constrained")
     axes = fig.subplots(1, len(metrics), squeeze=False)[0]
@@ -153,7 +218,23 @@ def plot_speed_sweep(
 
 
 def save_figure(fig: Any, path: str | Path, *, dpi: int = 120) -> Path:
-    """Save and close a figure; creates the parent folder."""
+    """Save and close a figure; creates the parent folder.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure; it is closed after saving, so loops of figures do not
+        accumulate memory.
+    path : str or Path
+        Output file; its suffix picks the format (``.png``, ``.pdf``, ``.svg``).
+    dpi : int
+        Resolution of raster formats (dots per inch).
+
+    Returns
+    -------
+    Path
+        The path written.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
@@ -190,6 +271,11 @@ def plot_force_step(result: Any, *, k_p: float, step: float, fig: Any = None) ->
         Demanded force increment (N).
     fig : matplotlib.figure.Figure, optional
         Figure to draw on (empty); default a new one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
     """
     t = np.asarray(result.time)
     demand = result.signal(_force_demand_label(result))
@@ -234,6 +320,11 @@ def plot_force_velocity_envelope(env: Mapping[str, Any], fig: Any = None) -> Any
         From :func:`~suspension_ocp.studies.actuator.force_velocity_envelope`.
     fig : matplotlib.figure.Figure, optional
         Figure to draw on (empty); default a new one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
     """
     v = np.asarray(env["velocity [m/s]"], float)
     push = np.asarray(env["push_force [N]"], float)
@@ -270,6 +361,8 @@ def plot_pareto(
     Parameters
     ----------
     front : ParetoFront
+        From the H2 Pareto sweep of :mod:`suspension_ocp.synthesis.tuning`;
+        only its feasible points are drawn.
     ax : matplotlib Axes, optional
         Drawn into; a new figure is made if omitted. ``plt.show()`` is never called.
     markers : mapping, optional

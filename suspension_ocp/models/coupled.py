@@ -186,6 +186,14 @@ def stiffness_survey(plant: Plant, *, stroke_fraction: float = 0.5) -> dict[str,
     ``p_o - m``, ``p_o``, ``p_s/2``, ``p_s``, ``p_s + m`` (``m`` the check-valve margin
     at the valve's max velocity, so the check valves are open), at rest.
 
+    Parameters
+    ----------
+    plant : Plant
+        A plant from :func:`hydraulic_quarter_car`.
+    stroke_fraction : float
+        Fraction of the travel limit at which the piston is placed either way
+        (-); default 0.5.
+
     Returns
     -------
     dict
@@ -237,6 +245,18 @@ def recommended_step(plant: Plant) -> tuple[float, float]:
     loop samples the valve it commands ten times per time constant; see
     :mod:`suspension_ocp.control.force_loop` for the tracking this buys).
 
+    Parameters
+    ----------
+    plant : Plant
+        A plant from :func:`hydraulic_quarter_car`.
+
+    Returns
+    -------
+    dt : float
+        Plant integration step (s).
+    period : float
+        Force-loop (controller) period (s), a whole multiple of ``dt``.
+
     Raises
     ------
     SimulationError
@@ -259,6 +279,13 @@ def actuator_report(
     vehicle: VehicleParams | None = None, actuator: ActuatorParams | None = None
 ) -> dict[str, float]:
     """Figures of the actuator for a CLI table, SI units in the keys.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams, optional
+        Defaults to the paper's Table 4.
+    actuator : ActuatorParams, optional
+        Defaults to :meth:`ActuatorParams.paper`.
 
     Returns
     -------

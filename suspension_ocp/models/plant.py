@@ -49,6 +49,12 @@ class Plant:
         The parameter objects the plant was built from (for result metadata).
     notes : tuple of str
         Modelling choices a user should know, e.g. departures from the paper.
+    disturbance_names : tuple of str
+        Labels of ``w``, default :data:`ROAD_SIGNALS` (``z_r`` in m, ``dz_r`` in m/s).
+    jacobians : casadi.Function
+        ``(x, u, w) -> (A, B, E, C, D, F)``, the Jacobians of ``dynamics`` in
+        ``x``, ``u``, ``w`` and of ``outputs`` in ``x``, ``u``, ``w``; built from
+        the two Functions when the plant is made (not an argument).
     """
 
     name: str
@@ -93,11 +99,43 @@ class Plant:
         return len(self.input_names)
 
     def output_index(self, name: str) -> int:
-        """Index of an output by label, with or without its unit."""
+        """Index of an output by label, with or without its unit.
+
+        Parameters
+        ----------
+        name : str
+            Output label, e.g. ``"body_accel [m/s^2]"`` or ``"body_accel"``.
+
+        Returns
+        -------
+        int
+            Position in :attr:`output_names`.
+
+        Raises
+        ------
+        SuspensionOCPError
+            If no output has that label; the message lists the valid ones.
+        """
         return label_index(self.output_names, name, "output")
 
     def state_index(self, name: str) -> int:
-        """Index of a state by label, with or without its unit."""
+        """Index of a state by label, with or without its unit.
+
+        Parameters
+        ----------
+        name : str
+            State label, e.g. ``"suspension_deflection [m]"`` or its bare name.
+
+        Returns
+        -------
+        int
+            Position in :attr:`state_names`.
+
+        Raises
+        ------
+        SuspensionOCPError
+            If no state has that label; the message lists the valid ones.
+        """
         return label_index(self.state_names, name, "state")
 
     def linearize(
@@ -107,6 +145,18 @@ class Plant:
         w: np.ndarray | None = None,
     ) -> LinearSystem:
         """Linearise by CasADi Jacobians at ``(x, u, w)`` (default: equilibrium, flat road).
+
+        Parameters
+        ----------
+        x : ndarray, optional
+            Operating state, in the units of :attr:`state_names`; default
+            :attr:`x_eq`.
+        u : ndarray, optional
+            Operating input, in the units of :attr:`input_names`; default
+            :attr:`u_eq`.
+        w : ndarray, optional
+            Operating disturbance (road height m, road velocity m/s); default 0
+            (a flat road).
 
         Returns
         -------
@@ -133,7 +183,22 @@ class Plant:
     def evaluate_outputs(
         self, x: np.ndarray, u: np.ndarray, w: np.ndarray | None = None
     ) -> dict[str, float]:
-        """Outputs at one point as ``{label_without_unit: value}``."""
+        """Outputs at one point as ``{label_without_unit: value}``.
+
+        Parameters
+        ----------
+        x : ndarray
+            State, in the units of :attr:`state_names`.
+        u : ndarray
+            Input, in the units of :attr:`input_names`.
+        w : ndarray, optional
+            Disturbance (road height m, road velocity m/s); default 0.
+
+        Returns
+        -------
+        dict of str to float
+            Every output, keyed by its label without the unit, in SI units.
+        """
         w = np.zeros(len(self.disturbance_names)) if w is None else w
         y = np.array(self.outputs(x, u, w)).ravel()
         return {strip_unit(n): float(v) for n, v in zip(self.output_names, y)}

@@ -259,6 +259,11 @@ def _steady_pressures(rates: ca.Function, a: ActuatorParams, v: np.ndarray,
 def ideal_envelope(actuator: ActuatorParams | None = None) -> dict[str, float]:
     """Closed-form stall forces and no-load velocities of the ideal orifice (p_o = 0).
 
+    Parameters
+    ----------
+    actuator : ActuatorParams, optional
+        Defaults to :meth:`ActuatorParams.paper`.
+
     Returns
     -------
     dict

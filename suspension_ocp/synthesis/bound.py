@@ -79,6 +79,20 @@ def bound_objective(signals: dict[str, Any], normalisers: dict[str, float]) -> f
 
     The same number for the optimum and for any simulated design, so they can be
     compared: a design's score is ``bound_objective`` of its sampled outputs.
+
+    Parameters
+    ----------
+    signals : dict of str to array_like
+        Samples of each of :data:`BOUND_SIGNALS` (m/s^2, m, N) on a uniform grid;
+        other keys are ignored.
+    normalisers : dict of str to float
+        The RMS of each of :data:`BOUND_SIGNALS` that scores 1, in the signal's
+        unit (the passive suspension's in :func:`optimal_bound`).
+
+    Returns
+    -------
+    float
+        The objective (-); 1 for a design with the normalisers' RMS values.
     """
     return float(np.mean([np.mean(np.asarray(signals[k]) ** 2) / normalisers[k] ** 2
                           for k in BOUND_SIGNALS]))
