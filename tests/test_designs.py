@@ -3,17 +3,23 @@ the FPL composition, and the paper's must-shows on both roads."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
 import scipy.linalg as sla
 
 from suspension_ocp.exceptions import ControllerError
+from suspension_ocp.labels import plain_labels
 from suspension_ocp.road import bump_road, iso8608_road
 from suspension_ocp.sim.simulate import simulate
 from suspension_ocp.studies.designs import build_design, design_names
 
 ACTIVE = ("lqr", "lqg", "fpl")
+# Incremental force authority of the paper's cylinder about the static load (N),
+# the clip of every force demand (docs/paper-reading.md, hydraulic actuator).
+FORCE_AUTHORITY = 86e3
 
 
 @pytest.fixture(scope="module")
@@ -88,24 +94,97 @@ def test_margin_loops_are_stable(designs):
         assert m.closed_loop_stable, name
 
 
-def test_fpl_demand_is_the_clipped_sum_of_its_blocks(designs):
-    d = build_design("fpl", ideal_force=True)
-    fpl = d.controller
+def _fpl_blocks(vehicle, period):
+    """The FPL's three blocks built on their own, as the design documents them
+    (studies/designs.py): the tuned LQR with a Kalman filter for the class C road
+    at 10 m/s, the default impedance, the fuzzy PID with q = K0 / 12 and its
+    integral leaking at the washout corner."""
+    from suspension_ocp.control.fuzzy_pid import FuzzyPIDGains, fuzzy_pid_controller
+    from suspension_ocp.control.impedance import ImpedanceParams, impedance_controller
+    from suspension_ocp.control.state_feedback import lqg
+    from suspension_ocp.models.quarter_car import quarter_car
+    from suspension_ocp.studies.designs import FPL_POSITION_GAINS, FPL_WASHOUT_HZ, tuned_lqr
+    from suspension_ocp.synthesis.kalman import discrete_kalman, road_velocity_intensity
+
+    plant = quarter_car(vehicle)
+    kf = discrete_kalman(plant.linearize(), period=period,
+                         process_noise=road_velocity_intensity("C", 10.0))
+    k0 = FPL_POSITION_GAINS
+    gains = dataclasses.replace(
+        FuzzyPIDGains.default(), **k0,
+        proportional_correction=k0["proportional_gain"] / 12,
+        integral_correction=k0["integral_gain"] / 12,
+        derivative_correction=k0["derivative_gain"] / 12,
+        integral_leak_frequency=FPL_WASHOUT_HZ,
+    )
+    return plant, FPL_WASHOUT_HZ, {
+        "impedance": impedance_controller(plant, ImpedanceParams.default(), period=period),
+        "position": fuzzy_pid_controller(plant, gains, period=period),
+        "lqg": lqg(plant, lqr_result=tuned_lqr(vehicle), kalman_result=kf, period=period,
+                   force_limit=FORCE_AUTHORITY),
+    }
+
+
+def test_fpl_demand_is_the_clipped_sum_of_its_blocks_evaluated_alone(vehicle):
+    fpl = build_design("fpl", ideal_force=True).controller
+    period = fpl.period
+    plant, washout_hz, blocks = _fpl_blocks(vehicle, period)
+    assert fpl.measurement_names == plant.output_names
+    # where each block's state sits in the FPL's state, by the names' prefixes
+    names = list(fpl.state_names)
+    part = {b: [i for i, n in enumerate(names) if n.startswith(f"{b}.")] for b in blocks}
+    i_w = names.index("washout.lowpass_position [m]")
+    for b, idx in part.items():
+        assert [names[i].removeprefix(f"{b}.") for i in idx] == list(blocks[b].state_names)
+    assert sorted([*part["impedance"], *part["position"], *part["lqg"], i_w]) == list(
+        range(fpl.n_states))
+    # exact ZOH of the washout s / (s + w): its low-pass state x+ = a x + (1 - a) z_s
+    a = np.exp(-2 * np.pi * washout_hz * period)
+    iz = plant.output_index("body_displacement")
+    aux_of = dict(zip(plain_labels(fpl.aux_names), range(len(fpl.aux_names))))
     rng = np.random.default_rng(3)
-    for _ in range(5):
-        y = rng.standard_normal(len(d.plant.output_names)) * np.array(
-            [1.0, 1e-3, 1e-3, 1e4, 0.1, 0.1, 1e-2, 1e-2, 1e4])
+    # measurements of road-like size; the ones the LQG reads grow from sample to
+    # sample until the sum passes the force authority, while F_dl and z_s stay
+    # small enough to keep the position loop linear (but for the last sample)
+    scale = np.array([1.0, 1e-3, 1e-3, 1e3, 0.1, 0.1, 1e-3, 1e-2, 1e4])
+    grows = np.array([1, 1, 1, 0, 1, 1, 0, 1, 1])
+    clipped = pid_limited = 0
+    for k in range(12):
+        y = rng.standard_normal(len(plant.output_names)) * scale * (1 + 4 * k * grows)
+        if k == 11:
+            y[iz] = 0.5  # half a metre of error: the position loop saturates
         xc = rng.standard_normal(fpl.n_states) * 1e-3
-        _, u, aux = fpl(xc, y)
-        names = [a.split(" [")[0] for a in fpl.aux_names]
-        f_pid, f_lqg = aux[names.index("F_pid")], aux[names.index("F_lqg")]
-        assert u[0] == pytest.approx(np.clip(f_pid + f_lqg, -86e3, 86e3), rel=1e-12)
-        # (39): the position error is z_sd minus the washout-filtered body displacement
-        # (measured value minus the washout's low-pass state).
-        i_w = fpl.state_names.index("washout.lowpass_position [m]")
-        z_hp = y[d.plant.output_index("body_displacement")] - xc[i_w]
-        assert aux[names.index("position_error")] == pytest.approx(
-            aux[names.index("z_sd")] - z_hp, rel=1e-12)
+        xi, xp, xl = (xc[part[b]] for b in ("impedance", "position", "lqg"))
+        xi_next, z_sd, _ = blocks["impedance"](xi, y)
+        y_hp = y.copy()
+        y_hp[iz] = y[iz] - xc[i_w]  # high-pass = input minus its low-pass
+        xp_next, f_pid, aux_pid = blocks["position"](xp, y_hp, z_sd)
+        xl_next, f_lqg, _ = blocks["lqg"](xl, y)
+        total = f_pid[0] + f_lqg[0]
+        clipped += abs(total) > FORCE_AUTHORITY
+        xc_next, u, aux = fpl(xc, y)
+        # the same operations in another order: rounding ~1e-16 of forces ~1e5 N
+        assert u[0] == pytest.approx(np.clip(total, -FORCE_AUTHORITY, FORCE_AUTHORITY),
+                                     rel=1e-12, abs=1e-9)
+        assert aux[aux_of["F_pid"]] == pytest.approx(f_pid[0], rel=1e-12, abs=1e-9)
+        assert aux[aux_of["F_lqg"]] == pytest.approx(f_lqg[0], rel=1e-12, abs=1e-9)
+        assert aux[aux_of["z_sd"]] == pytest.approx(z_sd[0], rel=1e-12, abs=1e-18)
+        # (39): the position error is z_sd minus the washed-out body displacement
+        assert aux[aux_of["position_error"]] == pytest.approx(z_sd[0] - y_hp[iz], rel=1e-12,
+                                                              abs=1e-18)
+        # saturated: the sum is clipped or the position loop is at its own limit
+        pid_saturated = aux_pid[list(plain_labels(blocks["position"].aux_names)).index(
+            "saturated")]
+        assert aux[aux_of["saturated"]] == max(float(abs(total) > FORCE_AUTHORITY),
+                                               pid_saturated)
+        pid_limited += pid_saturated == 1.0
+        want_next = np.empty(fpl.n_states)
+        for b, nxt in (("impedance", xi_next), ("position", xp_next), ("lqg", xl_next)):
+            want_next[part[b]] = nxt
+        want_next[i_w] = a * xc[i_w] + (1 - a) * y[iz]
+        np.testing.assert_allclose(xc_next, want_next, rtol=1e-12, atol=1e-15)
+    assert 0 < clipped < 11  # both sides of the clip were exercised
+    assert pid_limited == 1
 
 
 def test_unknown_design_lists_the_valid_ones():

@@ -1,9 +1,11 @@
 """Tests of the fuzzy PID (39)-(41) (suspension_ocp.control.fuzzy_pid).
 
 Oracles: a numpy implementation of the discrete PID law written here from the
-module's stated equations, closed-form centroids of the rule consequents of
-Tables 1-3 at set centres, the invariants of saturation and conditional
-integration, and a 1-DOF mass integrated exactly (zero-order hold) in the test.
+module's stated equations (also for what the state and aux signals mean), the
+SI units of the labels (each gain times its signal is a force), closed-form
+centroids of the rule consequents of Tables 1-3 at set centres, the invariants
+of saturation and conditional integration, and a 1-DOF mass integrated exactly
+(zero-order hold) in the test.
 """
 
 from __future__ import annotations
@@ -14,10 +16,9 @@ import casadi as ca
 import numpy as np
 import pytest
 import scipy.linalg
+from _si_units import dimension, times
 
 from suspension_ocp.control.fuzzy_pid import (
-    FUZZY_PID_AUX,
-    FUZZY_PID_STATES,
     FuzzyPIDGains,
     fuzzy_pid_controller,
     fuzzy_pid_step,
@@ -153,19 +154,51 @@ def test_saturation_respects_force_limit_and_flag():
     np.testing.assert_array_equal(flags == 1.0, np.abs(forces) == g.force_limit)
 
 
-def test_controller_interface_labels_and_shapes():
+def test_controller_state_and_aux_mean_what_their_labels_say():
+    # The labels promise: state = (integral of e [m s], previous e [m], filtered
+    # de/dt [m/s]); aux = (Kp, Ki, Kd in use, saturation flag). With q = 0 the
+    # numpy law written above gives all of them independently.
+    plant = quarter_car()
+    gains = _no_fuzzy(FuzzyPIDGains.default())
+    period = 2e-3
+    c = fuzzy_pid_controller(plant, gains, period=period)
+    iz = plant.output_index("body_displacement")
+    rng = np.random.default_rng(23)
+    setpoint = 0.003
+    z = 0.02 * np.sin(2 * np.pi * 2 * np.arange(300) * period) + 2e-3 * rng.standard_normal(300)
+    f_ref, x_ref = _numpy_pid(gains, period, setpoint - z)
+    assert np.any(np.abs(f_ref) == gains.force_limit)  # both branches of the clip
+    assert np.any(np.abs(f_ref) < gains.force_limit)
+    xc = c.x0
+    for k, zk in enumerate(z):
+        y = rng.standard_normal(len(plant.output_names))  # other outputs: ignored
+        y[iz] = zk
+        xc, u, aux = c(xc, y, [setpoint])
+        # same arithmetic in another order: rounding ~1e-15 relative
+        np.testing.assert_allclose(np.ravel(xc), x_ref[k], rtol=1e-10, atol=1e-12)
+        assert float(u[0]) == pytest.approx(f_ref[k], rel=1e-10, abs=1e-6)
+        aux = np.ravel(aux)
+        np.testing.assert_array_equal(
+            aux[:3], [gains.proportional_gain, gains.integral_gain, gains.derivative_gain])
+        assert aux[3] == float(abs(f_ref[k]) == gains.force_limit)
+    # the units in the labels balance (40): each gain times its signal is a force
+    units = [label.split("[")[1].rstrip("]") for label in c.state_names]
+    for gain, signal in zip(c.aux_names[:3], (units[1], units[0], units[2])):
+        g_unit = dimension(gain.split("[")[1].rstrip("]"))
+        assert times(g_unit, dimension(signal)) == dimension("N"), (gain, signal)
+
+
+def test_controller_interface_names_periods_and_sign():
     plant = quarter_car()
     c = fuzzy_pid_controller(plant, FuzzyPIDGains.default(), period=2e-3)
     assert c.measurement_names == plant.output_names
-    assert c.command_names == ("actuator_force [N]",)
+    # on the ideal-force car the command is the plant's force input
+    assert c.command_names == plant.input_names == ("actuator_force [N]",)
     assert c.reference_names == ("body_displacement_setpoint [m]",)
-    assert c.state_names == FUZZY_PID_STATES
-    assert c.aux_names == FUZZY_PID_AUX
     assert c.period == 2e-3
     np.testing.assert_array_equal(c.x0, np.zeros(3))
     assert [c.step.size1_in(i) for i in range(3)] == [3, len(plant.output_names), 1]
     assert [c.step.size1_out(i) for i in range(3)] == [3, 1, 4]
-    assert c.settings["anti_windup"] == "conditional integration"
     # sign: body below the setpoint (e > 0) -> upward (positive) force
     y = np.zeros(len(plant.output_names))
     y[plant.output_index("body_displacement")] = -1e-4

@@ -1,4 +1,11 @@
-"""The paper's study: files written, reproducible numbers, and the paper's orderings."""
+"""The paper's study: files written, reproducible, and the orderings the project claims.
+
+``results/README.md`` claims, on the class C road and on the bump, that the LQR and
+the FPL each reduce all three indicators of Table 5 against the passive suspension
+(PS) and keep the travel within the paper's +/-110 mm (section 3.2, assumption (2)).
+This test runs the study (fast mode: 2 s records) and checks those claims on the
+files it writes, and that the files agree with each other.
+"""
 
 from __future__ import annotations
 
@@ -7,27 +14,80 @@ import json
 
 import pytest
 
-from suspension_ocp.studies.paper import PAPER_TABLE5, run_paper_study
+from suspension_ocp.studies.paper import run_paper_study
+
+INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
+ROADS = ("iso-c", "bump")
+CONTROLLERS = {"PS": "passive", "LQR": "lqr", "FPL": "fpl"}
+TRAVEL_LIMIT = 0.110  # m, the paper's section 3.2, assumption (2)
+# The paper's Table 5, as printed: RMS body acceleration (m/s^2) on the class C road.
+PAPER_PS_ACCEL_C, PAPER_FPL_ACCEL_C = 0.5273, 0.3028
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study")
+    returned = run_paper_study(out / "a", fast=True, progress=False)
+    run_paper_study(out / "b", fast=True, progress=False)
+    rows = list(csv.DictReader(open(out / "a" / "table5.csv", encoding="utf-8")))
+    meta = json.loads((out / "a" / "metrics.json").read_text(encoding="utf-8"))
+    return out, returned, rows, meta
 
 
 @pytest.mark.slow
-def test_study_writes_everything_and_is_reproducible(tmp_path):
-    a = run_paper_study(tmp_path / "a", fast=True, progress=False)
-    run_paper_study(tmp_path / "b", fast=True, progress=False)
+def test_study_files_are_complete_and_reproducible(study):
+    out, returned, rows, meta = study
     for name in ("table5.csv", "table5.md", "speed_sweep.csv", "metrics.json", "README.md",
                  "optimal_bound.md"):
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+        assert (out / "a" / name).read_bytes() == (out / "b" / name).read_bytes(), name
     for fig in ("fig2_road_c", "fig3_bump", "fig8_speed_sweep", "fig9a_road_c", "fig9b_bump",
                 "fig10a_road_c", "fig10b_bump", "fig11a_road_c", "fig11b_bump"):
-        assert (tmp_path / "a" / f"{fig}.png").stat().st_size > 10_000, fig
-    rows = list(csv.DictReader(open(tmp_path / "a" / "table5.csv")))
+        assert (out / "a" / f"{fig}.png").stat().st_size > 10_000, fig
     assert {(r["road"], r["controller"]) for r in rows} == {
-        (road, c) for road in ("iso-c", "bump") for c in ("PS", "LQR", "FPL")}
-    # The paper's own values and decline ratios stand next to the model's (Table 5).
-    fpl_c = next(r for r in rows if r["road"] == "iso-c" and r["controller"] == "FPL")
-    assert float(fpl_c["paper_rms_body_accel"]) == PAPER_TABLE5["iso-c"]["fpl"][0]
-    assert float(fpl_c["paper_decline_rms_body_accel_pct"]) == pytest.approx(42.58, abs=0.01)
-    meta = json.loads((tmp_path / "a" / "metrics.json").read_text())
+        (road, c) for road in ROADS for c in CONTROLLERS}
     assert meta["fast"] is True and meta["settings"]["seed"] == 2024
-    assert "FAST MODE" in (tmp_path / "a" / "README.md").read_text()
-    assert set(a["table5"]["bump"]) == {"passive", "lqr", "fpl"}
+    assert "FAST MODE" in (out / "a" / "README.md").read_text(encoding="utf-8")
+    assert set(returned["table5"]["bump"]) == set(CONTROLLERS.values())
+
+
+@pytest.mark.slow
+def test_table5_csv_holds_the_metrics_json_numbers(study):
+    _, returned, rows, meta = study
+    for r in rows:
+        metrics = meta["table5"][r["road"]][CONTROLLERS[r["controller"]]]
+        ps = meta["table5"][r["road"]]["passive"]
+        for k in INDICATORS:
+            # Python writes floats in the shortest form that reads back exactly
+            assert float(r[k]) == metrics[k], (r["road"], r["controller"], k)
+            # the decline ratio of Table 5, 100 (PS - x) / PS, from the JSON numbers
+            assert float(r[f"decline_{k}_pct"]) == pytest.approx(
+                100 * (ps[k] - metrics[k]) / ps[k], rel=1e-12, abs=1e-12)
+        assert float(r["max_travel"]) == metrics["max_travel"]
+    # and the JSON holds what the study returned
+    assert meta["table5"] == json.loads(json.dumps(returned["table5"], default=str))
+    # the paper's own numbers stand next to the model's, and their decline too
+    fpl_c = next(r for r in rows if r["road"] == "iso-c" and r["controller"] == "FPL")
+    assert float(fpl_c["paper_rms_body_accel"]) == PAPER_FPL_ACCEL_C
+    assert float(fpl_c["paper_decline_rms_body_accel_pct"]) == pytest.approx(
+        100 * (PAPER_PS_ACCEL_C - PAPER_FPL_ACCEL_C) / PAPER_PS_ACCEL_C, rel=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("road", ROADS)
+@pytest.mark.parametrize("controller", ["LQR", "FPL"])
+def test_active_designs_beat_passive_in_all_three_indicators(study, road, controller):
+    _, _, rows, _ = study
+    row = {r["controller"]: r for r in rows if r["road"] == road}
+    for k in INDICATORS:
+        assert float(row[controller][k]) < float(row["PS"][k]), k
+        assert float(row[controller][f"decline_{k}_pct"]) > 0, k
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("road", ROADS)
+def test_travel_stays_within_the_paper_limit(study, road):
+    _, _, rows, meta = study
+    for r in (r for r in rows if r["road"] == road and r["controller"] != "PS"):
+        assert 0 < float(r["max_travel"]) <= TRAVEL_LIMIT, r["controller"]
+        assert r["travel_ok"] == "True"
+    assert meta["settings"]["duration"] == 2.0  # fast mode, as the README says
