@@ -1,3 +1,5 @@
 """suspension_ocp: optimal-control design toolkit for active vehicle suspensions."""
 
-__version__ = "0.1.0"
+from .version import __version__
+
+__all__ = ["__version__"]

@@ -27,9 +27,9 @@ from pathlib import Path
 
 import casadi as ca
 
-from . import __version__
 from .control.base import Controller
 from .exceptions import ControllerError
+from .version import __version__
 
 __all__ = ["ExportedController", "export_controller", "build_shared_library",
            "load_shared_library", "STRICT_FLAGS"]

@@ -161,7 +161,7 @@ def test_controller_state_and_aux_mean_what_their_labels_say():
     plant = quarter_car()
     gains = _no_fuzzy(FuzzyPIDGains.default())
     period = 2e-3
-    c = fuzzy_pid_controller(plant, gains, period=period)
+    c = fuzzy_pid(plant, gains, period=period)
     iz = plant.output_index("body_displacement")
     rng = np.random.default_rng(23)
     setpoint = 0.003

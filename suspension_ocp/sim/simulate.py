@@ -37,13 +37,13 @@ from typing import Any, NamedTuple
 import casadi as ca
 import numpy as np
 
-from .. import __version__
 from ..control.base import Controller
 from ..exceptions import ControllerError, SimulationError
 from ..labels import is_force_demand, plain_labels
 from ..models.plant import Plant
 from ..road import RoadProfile
 from ..validation import check_number
+from ..version import __version__
 from .result import SimulationResult
 
 __all__ = [

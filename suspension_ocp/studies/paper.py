@@ -18,7 +18,6 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
 from ..metrics import METRIC_UNITS, decline_ratio
 from ..plotting import (
     plot_road,
@@ -28,9 +27,11 @@ from ..plotting import (
 )
 from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
+from ..version import __version__
 from .designs import DESIGNS, build_design
 
-__all__ = ["StudySettings", "PAPER_TABLE5", "run_paper_study", "run_paper_case", "design_scores"]
+__all__ = ["StudySettings", "PAPER_TABLE5", "LABELS", "run_paper_study", "run_paper_case",
+           "design_scores"]
 
 INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
 """The three indicators of Table 5."""
@@ -50,6 +51,7 @@ PAPER_TABLE5: dict[str, dict[str, tuple[float, float, float]]] = {
 """Table 5 of the paper: RMS body accel (m/s^2), deflection (m), dynamic tire load (N)."""
 
 LABELS = {"passive": "PS", "lqr": "LQR", "fpl": "FPL", "lqg": "LQG"}
+"""Display names of the designs in tables and figures (the paper's PS, LQR, FPL)."""
 
 
 @dataclasses.dataclass(frozen=True)
