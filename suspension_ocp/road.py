@@ -276,7 +276,17 @@ class RoadProfile:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RoadProfile:
-        """Rebuild a profile from :meth:`to_dict` output; unknown keys raise RoadError."""
+        """Rebuild a profile from :meth:`to_dict` output; unknown keys raise RoadError.
+
+        Parameters
+        ----------
+        data : mapping
+            Keys ``speed``, ``time``, ``height`` and optionally ``name``, ``metadata``.
+
+        Returns
+        -------
+        RoadProfile
+        """
         valid = ("name", "speed", "time", "height", "metadata")
         if not isinstance(data, Mapping):
             raise RoadError(f"data must be a dict with keys {', '.join(valid)}; got "

@@ -11,7 +11,8 @@ section, read with :mod:`numpydoc.docscrape` (combined entries such as
 ``a, b : float`` count for both; ``*args`` may be written with or without the
 star). A documented name that is not in the signature is reported too, and so is
 any ``**kwargs`` (the public API takes none: unknown options are rejected by name).
-A public dataclass documents each of its own fields in an ``Attributes`` section.
+A public dataclass documents each of its own fields in an ``Attributes`` (or, as
+constructor parameters, a ``Parameters``) section.
 
 The complete list of gaps is printed, per module, in the failure message.
 """
@@ -146,7 +147,9 @@ def attribute_gaps(cls: type) -> list[str]:
     if name in EXEMPT:
         return []
     own = vars(cls).get("__annotations__", {})
-    documented = _documented(inspect.getdoc(cls), "Attributes")
+    # a dataclass's fields are its constructor's parameters: either section will do
+    doc = inspect.getdoc(cls)
+    documented = _documented(doc, "Attributes") | _documented(doc, "Parameters")
     short = name.removeprefix(PACKAGE + ".")
     return [
         f"{short}: field {f.name!r} is not in the Attributes section"

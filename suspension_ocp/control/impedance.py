@@ -63,6 +63,15 @@ class ImpedanceParams(ParamsBase):
     All three are strictly positive: ``k_d > 0`` keeps the DC gain ``1 / k_d``
     finite (a bounded correction for a sustained load), ``c_d > 0`` makes the
     filter asymptotically stable.
+
+    Attributes
+    ----------
+    target_mass : float
+        ``m_d``, ideal target inertia (kg).
+    target_damping : float
+        ``c_d``, ideal target damping (N s/m).
+    target_stiffness : float
+        ``k_d``, ideal target stiffness (N/m).
     """
 
     toml_table: ClassVar[str] = "impedance"
@@ -118,6 +127,11 @@ class ImpedanceParams(ParamsBase):
 
 def impedance_transfer(params: ImpedanceParams) -> tuple[np.ndarray, np.ndarray]:
     """Numerator and denominator of ``Z_sd(s) / F_dl(s) = 1 / (m_d s^2 + c_d s + k_d)``.
+
+    Parameters
+    ----------
+    params : ImpedanceParams
+        The target impedance.
 
     Returns
     -------
@@ -330,6 +344,16 @@ def passive_body_mode_hz(vehicle: VehicleParams | None = None) -> float:
 
     The modulus of the lower-frequency pole pair of the linearised passive
     quarter car (2.52 Hz for Table 4).
+
+    Parameters
+    ----------
+    vehicle : VehicleParams, optional
+        Default the paper's Table 4.
+
+    Returns
+    -------
+    float
+        Hz.
     """
     from ..models.quarter_car import quarter_car
 

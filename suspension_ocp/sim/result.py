@@ -80,7 +80,18 @@ class SimulationResult:
         return seen + ["road_height [m]"]
 
     def signal(self, name: str) -> np.ndarray:
-        """One signal by label (with or without unit): outputs, states, commands, aux, road."""
+        """One signal by label (with or without unit): outputs, states, commands, aux, road.
+
+        Parameters
+        ----------
+        name : str
+            Signal label, e.g. ``"body_accel"`` or ``"body_accel [m/s^2]"``.
+
+        Returns
+        -------
+        ndarray
+            The series on :attr:`time`.
+        """
         if strip_unit(name) == "road_height":
             return self.road_height
         for _, names, data in self._groups():
@@ -92,7 +103,13 @@ class SimulationResult:
         )
 
     def has_signal(self, name: str) -> bool:
-        """True if :meth:`signal` knows ``name``."""
+        """True if :meth:`signal` knows ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Signal label, with or without unit.
+        """
         try:
             self.signal(name)
         except SimulationError:
@@ -192,7 +209,18 @@ class SimulationResult:
         return pd.DataFrame(cols, index=pd.Index(self.time, name="time [s]"))
 
     def save(self, path: str | Path) -> Path:
-        """Write arrays and metadata to one ``.npz`` file (metadata as JSON inside)."""
+        """Write arrays and metadata to one ``.npz`` file (metadata as JSON inside).
+
+        Parameters
+        ----------
+        path : str or Path
+            Destination; the suffix ``.npz`` is added if missing.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
@@ -210,7 +238,17 @@ class SimulationResult:
 
     @classmethod
     def load(cls, path: str | Path) -> SimulationResult:
-        """Read a result written by :meth:`save`."""
+        """Read a result written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or Path
+            An ``.npz`` file from :meth:`save`.
+
+        Returns
+        -------
+        SimulationResult
+        """
         with np.load(Path(path), allow_pickle=False) as data:
             meta = json.loads(str(data["meta_json"]))
             arrays = {n: data[n] for n in cls._ARRAYS}
@@ -222,7 +260,19 @@ class SimulationResult:
         )
 
     def plot(self, signals: tuple[str, ...] | None = None, *, fig: Any = None) -> Any:
-        """Time-series figure (see :func:`suspension_ocp.plotting.plot_time_series`)."""
+        """Time-series figure (see :func:`suspension_ocp.plotting.plot_time_series`).
+
+        Parameters
+        ----------
+        signals : tuple of str, optional
+            Signals, one panel each; default the paper's indicators and the force.
+        fig : matplotlib Figure, optional
+            Figure to draw on.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
         from ..plotting import plot_time_series
 
         return plot_time_series([self], signals=signals, fig=fig)

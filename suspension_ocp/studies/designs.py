@@ -85,7 +85,21 @@ class Design:
 
 @functools.lru_cache(maxsize=16)
 def tuned_lqr(vehicle: VehicleParams, road_class: str = "C", speed: float = 10.0) -> LQRResult:
-    """The paper-style LQR baseline: weights from the grid search, as an :class:`LQRResult`."""
+    """The paper-style LQR baseline: weights from the grid search, as an :class:`LQRResult`.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        The vehicle (hashable: results are cached).
+    road_class : str
+        ISO 8608 class of the design road.
+    speed : float
+        Design speed (m/s).
+
+    Returns
+    -------
+    LQRResult
+    """
     sys = quarter_car(vehicle).linearize()
     found = search_lqr_weights(sys, roughness=road_class, speed=speed, vehicle=vehicle)
     w = found.weights

@@ -101,6 +101,21 @@ def design_scores(road: Any, *, names: Iterable[str] = ("passive", "lqr", "lqg",
 
     Designs run on the ideal-force car at 1 ms, the bound's actuator and period,
     so no design can score below the bound (:mod:`~suspension_ocp.synthesis.bound`).
+
+    Parameters
+    ----------
+    road : RoadProfile
+        The record.
+    names : iterable of str
+        Designs to score (:func:`~suspension_ocp.studies.designs.design_names`).
+    duration : float, optional
+        Length of the record used (s); default the whole road.
+
+    Returns
+    -------
+    bound : OptimalBound
+    scores : dict
+        ``{design name: objective}`` (passive = 1 on this record).
     """
     from ..models.quarter_car import quarter_car
     from ..synthesis.bound import BOUND_SIGNALS, bound_objective, optimal_bound
@@ -116,7 +131,25 @@ def design_scores(road: Any, *, names: Iterable[str] = ("passive", "lqr", "lqg",
 
 
 def run_paper_case(name: str, road_name: str, *, speed: float, settings: StudySettings) -> Any:
-    """Simulate one design on one road ("iso-c" or "bump") at ``speed`` (m/s)."""
+    """Simulate one design of the study on one of its roads.
+
+    Parameters
+    ----------
+    name : str
+        Design name.
+    road_name : str
+        ``"iso-c"`` (the random road of ``settings``) or ``"bump"``.
+    speed : float
+        Vehicle speed (m/s).
+    settings : StudySettings
+        Duration, seed, road class and step, bump onset.
+
+    Returns
+    -------
+    design : Design
+    road : RoadProfile
+    result : SimulationResult
+    """
     design = build_design(name, speed=speed, road_class=settings.road_class)
     if road_name == "bump":
         road = bump_road(speed=speed, onset=settings.bump_onset, duration=settings.duration,

@@ -486,7 +486,19 @@ def margin_check(
 
 @dataclasses.dataclass(frozen=True)
 class MarginRow:
-    """One operating point of :func:`robust_margins`."""
+    """One operating point of :func:`robust_margins`.
+
+    Attributes
+    ----------
+    sprung_mass_factor : float
+        ``m_s`` of this row over the nominal ``m_s`` (-).
+    sprung_mass : float
+        ``m_s`` of this row (kg).
+    speed : float
+        Vehicle speed (m/s).
+    margins : Margins
+        The margins at this operating point.
+    """
 
     sprung_mass_factor: float
     sprung_mass: float
@@ -528,7 +540,17 @@ class MarginTable:
         }
 
     def to_csv(self, path: str | Path) -> Path:
-        """One row per operating point; SI units in the header."""
+        """One row per operating point; units in the header.
+
+        Parameters
+        ----------
+        path : str or Path
+            CSV file to write.
+
+        Returns
+        -------
+        Path
+        """
         path = Path(path)
         with path.open("w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
