@@ -28,7 +28,7 @@ def _vehicle(args: argparse.Namespace):
 def _actuator(args: argparse.Namespace):
     path = getattr(args, "vehicle", None)
     try:
-        from .models.hydraulic import ActuatorParams
+        from .models.hydraulic.params import ActuatorParams
     except ImportError:  # pragma: no cover - during development only
         return None
     return ActuatorParams.from_toml(path) if path else ActuatorParams.paper()
@@ -114,7 +114,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
 
     params = [VehicleParams.paper()]
     try:
-        from .models.hydraulic import ActuatorParams
+        from .models.hydraulic.params import ActuatorParams
 
         params.append(ActuatorParams.paper())
     except ImportError:  # pragma: no cover

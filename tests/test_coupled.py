@@ -24,7 +24,8 @@ from suspension_ocp.models.coupled import (
     recommended_step,
     stiffness_survey,
 )
-from suspension_ocp.models.hydraulic import ActuatorParams, check_valve_margin
+from suspension_ocp.models.hydraulic.chamber import check_valve_margin
+from suspension_ocp.models.hydraulic.params import ActuatorParams
 from suspension_ocp.models.quarter_car import QUARTER_CAR_OUTPUTS, QUARTER_CAR_STATES, quarter_car
 from suspension_ocp.road import bump_road, iso8608_road
 from suspension_ocp.sim.simulate import simulate

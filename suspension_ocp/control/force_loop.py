@@ -66,7 +66,9 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError
-from ..models.hydraulic import ActuatorParams, operating_point, signed_sqrt, smooth_ramp
+from ..models.hydraulic.chamber import operating_point
+from ..models.hydraulic.params import ActuatorParams
+from ..models.hydraulic.smoothing import signed_sqrt, smooth_ramp
 from ..models.plant import Plant
 from .base import Controller, check_period, make_controller
 

@@ -2,7 +2,7 @@
 
 :func:`hydraulic_quarter_car` couples the mechanics of
 :func:`~suspension_ocp.models.quarter_car.quarter_car_expressions` with the
-two-chamber model of :mod:`suspension_ocp.models.hydraulic`: the piston
+two-chamber model of :mod:`suspension_ocp.models.hydraulic.chamber`: the piston
 displacement is the suspension deflection, ``x_p = z_s - z_u``, and the force on
 the masses is the cylinder's increment about its static share,
 ``F = A1 p_1 - A2 p_2 - B_p v_p - F_0``.
@@ -44,13 +44,13 @@ import numpy as np
 
 from ..exceptions import SimulationError
 from ..params import VehicleParams
-from .hydraulic import (
-    ActuatorParams,
+from .hydraulic.chamber import (
     check_valve_margin,
     hydraulic_expressions,
     operating_point,
     valve_coefficients,
 )
+from .hydraulic.params import ActuatorParams
 from .plant import Plant
 from .quarter_car import QUARTER_CAR_OUTPUTS, QUARTER_CAR_STATES, quarter_car_expressions
 

@@ -54,7 +54,8 @@ from ..control.base import cascade, make_controller
 from ..control.force_loop import force_loop
 from ..exceptions import ParameterError
 from ..models.coupled import actuator_report, hydraulic_quarter_car, recommended_step
-from ..models.hydraulic import ActuatorParams, hydraulic_expressions, operating_point
+from ..models.hydraulic.chamber import hydraulic_expressions, operating_point
+from ..models.hydraulic.params import ActuatorParams
 from ..params import VehicleParams
 from ..road import RoadProfile
 from ..sim.result import SimulationResult
