@@ -16,6 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from suspension_ocp.exceptions import ParameterError
+from suspension_ocp.models.coupled import hydraulic_quarter_car
 from suspension_ocp.models.hydraulic.chamber import (
     check_valve_margin,
     hydraulic_function,
@@ -220,3 +221,33 @@ def test_operating_point_is_an_equilibrium(act, veh):
     assert 0.45 * 2.5e7 < op.chamber_pressure_1 < op.chamber_pressure_2 < 0.55 * 2.5e7
     assert abs(op.spool_position) < act.spool_underlap
 
+
+def test_light_car_finds_its_equilibrium(act, veh):
+    # The MathWorks quarter car (sprung 300 kg, unsprung 60 kg, k_s 16 kN/m, c_s 1000 N s/m,
+    # k_t 190 kN/m, no tire damping) on the default actuator: F_0 = 2.94 kN is 2 % of the
+    # push envelope, so the chambers sit far from the paper's p_s/2 (p_1 ~ 5 MPa, p_2 ~ 20 MPa)
+    # and the Newton Jacobian's spool column is ~1e4 times its pressure columns.
+    car = dataclasses.replace(
+        veh, sprung_mass=300.0, unsprung_mass=60.0, suspension_stiffness=16e3,
+        suspension_damping=1000.0, tire_stiffness=190e3, tire_damping=0.0,
+    )
+    plant = hydraulic_quarter_car(car, act)
+    x, u = plant.x_eq, plant.u_eq
+    p1 = x[plant.state_index("chamber_pressure_1")]
+    p2 = x[plant.state_index("chamber_pressure_2")]
+    assert 0.0 < p1 < 2.5e7 and 0.0 < p2 < 2.5e7
+    # The cylinder carries the body: A1 p_1 - A2 p_2 = m_s g (Table 4 areas).
+    assert 5.67e-3 * p1 - 1.26e-3 * p2 == pytest.approx(300.0 * G, rel=1e-9)
+    xdot = np.array(plant.dynamics(x, u, [0.0, 0.0])).ravel()
+    rate = dict(zip(plant.state_names, xdot))
+    # At rest on a flat road the deflection rates vanish exactly, and the spool sits at
+    # its command. The accelerations are the force balance over the masses: to 1e-9 of
+    # m_s g, as the force itself, i.e. 1e-9 g on the body and 1e-9 g m_s/m_u on the wheel.
+    assert rate["suspension_deflection [m]"] == 0.0 and rate["tire_deflection [m]"] == 0.0
+    assert rate["spool_position [m]"] == 0.0
+    assert abs(rate["body_velocity [m/s]"]) <= 1e-9 * G
+    assert abs(rate["wheel_velocity [m/s]"]) <= 1e-9 * G * 300.0 / 60.0
+    # Pressure rates: a drift below 1e-9 p_s per second moves the pressures by less than
+    # 1e-7 p_s (2.5 Pa) over a 100 s run, invisible at the 1e-6 of any reported figure.
+    for name in ("chamber_pressure_1 [Pa]", "chamber_pressure_2 [Pa]"):
+        assert abs(rate[name]) <= 1e-9 * 2.5e7, name

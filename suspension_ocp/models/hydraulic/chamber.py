@@ -327,12 +327,52 @@ class OperatingPoint:
     load_mass: float
 
 
+_NEWTON_OPTIONS = {"abstol": 1e-14, "abstolStep": 0.0, "max_iter": 200, "error_on_fail": False}
+"""Newton on the scaled equilibrium: it stops on the residual only. CasADi's default
+step tolerance (1e-12) ends the iteration early where the spool column of the
+Jacobian is large (~1e4 at null), leaving a residual ~1e4 times the step."""
+
+_ROUNDING_FACTOR = 1.0e3
+"""Safety factor on the residual's rounding floor (see :func:`_equilibrium_tolerance`)."""
+
+
+def _equilibrium_tolerance(jacobian: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Largest scaled residual of each equation that rounding alone explains.
+
+    A residual is a sum of flows (or forces) that cancel at the equilibrium, so
+    double precision evaluates it only to ``eps`` times the sum of their
+    magnitudes, and no Newton iterate gets below that floor. The Jacobian
+    bounds those magnitudes: every orifice land satisfies ``|q| <= 2 |dp| |dq/dp|``
+    (the square root exactly, its laminar core within the factor 2) with
+    ``|dp| <= p_s - p_o`` (one unit of the scaled pressures), the leakage terms
+    are linear in the pressures, and the pressure derivatives of all the terms
+    of one chamber have one sign, so they do not cancel in the Jacobian. The
+    spool enters through its own magnitude (rounding of ``x_v`` is ``eps |x_v|``).
+    Hence the floor of equation ``i`` is about ``eps sum_j |J_ij| s_j`` with
+    ``s = (|z_0|, 1, 1)``; each residual takes some thirty roundings, and
+    :data:`_ROUNDING_FACTOR` (1e3) covers them with margin (over 1000 random
+    vehicles and actuators, masses, leakages, underlaps, load shares and supply
+    pressures varied, every converged residual above ``abstol`` measured at
+    most 1.1 times the floor). A Newton run that did not converge leaves
+    residuals orders of magnitude above it. The solver's own ``abstol`` (1e-14)
+    is the lower bound.
+    """
+    s = np.array([abs(float(z[0])), 1.0, 1.0])
+    floor = np.finfo(float).eps * (np.abs(jacobian) @ s)
+    return np.maximum(_NEWTON_OPTIONS["abstol"], _ROUNDING_FACTOR * floor)
+
+
 def operating_point(vehicle: VehicleParams, actuator: ActuatorParams) -> OperatingPoint:
     """Solve the static equilibrium of the two-chamber model at mid-stroke.
 
     With the piston at rest at ``x_p = 0`` the unknowns ``(x_v, p_1, p_2)`` solve
     ``dp_1 = dp_2 = 0`` and ``A1 p_1 - A2 p_2 = F_0`` (Newton on the model itself,
-    so the plant's ``x_eq`` is an exact equilibrium).
+    so the plant's ``x_eq`` is an exact equilibrium). The unknowns are scaled by
+    the spool travel and the pressure span ``p_s - p_o``, the pressure rates by
+    ``beta_e K x_v,max / V_a`` and the force by ``A1 p_s - A2 p_o``; a solution is
+    accepted when every scaled residual is within the rounding floor its flows
+    and forces allow (:func:`_equilibrium_tolerance`) and both pressures lie
+    inside ``(p_o, p_s)``.
 
     Parameters
     ----------
@@ -369,8 +409,7 @@ def operating_point(vehicle: VehicleParams, actuator: ActuatorParams) -> Operati
     res = ca.vertcat(
         ex.pressure_rate_1 / scale, ex.pressure_rate_2 / scale, ex.force / a.max_push_force
     )
-    newton = ca.rootfinder("op", "newton", ca.Function("g", [z], [res]),
-                           {"abstol": 1e-14, "max_iter": 200, "error_on_fail": False})
+    newton = ca.rootfinder("op", "newton", ca.Function("g", [z], [res]), dict(_NEWTON_OPTIONS))
     span = a.supply_pressure - a.return_pressure
     # The null bridge balances each chamber's two lands, which gives p1 + p2 = p_s + p_o
     # (leakage aside); start there, carrying F0.
@@ -381,17 +420,21 @@ def operating_point(vehicle: VehicleParams, actuator: ActuatorParams) -> Operati
     guess = [0.0, (p1_guess - a.return_pressure) / span, (p2_guess - a.return_pressure) / span]
     z0 = np.clip(np.array(guess), [-1.0, 0.01, 0.01], [1.0, 0.99, 0.99])
     sol = np.array(newton(z0)).ravel()
-    resid = np.abs(np.array(ca.Function("g", [z], [res])(sol)).ravel()).max()
+    res_jac = ca.Function("g_jac", [z], [res, ca.jacobian(res, z)])
+    r_sol, j_sol = (np.array(m, dtype=float) for m in res_jac(sol))
+    resid = np.abs(r_sol.ravel())
+    tol = _equilibrium_tolerance(j_sol, sol)
     xv0 = float(sol[0] * a.spool_travel)
     p10 = float(a.return_pressure + sol[1] * span)
     p20 = float(a.return_pressure + sol[2] * span)
     inside = all(a.return_pressure < p < a.supply_pressure for p in (p10, p20))
-    if not (np.isfinite(resid) and resid < 1e-9 and inside and abs(xv0) < a.spool_travel):
+    converged = bool(np.all(np.isfinite(resid)) and np.all(resid <= tol))
+    if not (converged and inside and abs(xv0) < a.spool_travel):
         raise ParameterError(
             f"no static equilibrium with p_o < p_1, p_2 < p_s for F_0 = {f0:g} N "
-            f"(found p_1 = {p10:g} Pa, p_2 = {p20:g} Pa, x_v = {xv0:g} m, residual "
-            f"{resid:.2g}); check leakage (C_b large against C_a needs x_v < 0 with no "
-            "balance) and the envelope"
+            f"(found p_1 = {p10:g} Pa, p_2 = {p20:g} Pa, x_v = {xv0:g} m, scaled residual "
+            f"{np.max(resid):.2g} against a rounding tolerance of {np.min(tol):.2g}); check "
+            "leakage (C_b large against C_a needs x_v < 0 with no balance) and the envelope"
         )
     k_max = a.valve_flow_constant * a.spool_travel
     m_s, m_u = vehicle.sprung_mass, vehicle.unsprung_mass
