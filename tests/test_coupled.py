@@ -1,14 +1,16 @@
 """Tests of the quarter car coupled with the hydraulic cylinder (sections 2.1 + 2.3).
 
 References: Table 4 numbers, the ideal-force quarter car (passive suspension),
-a hand-built 2-DOF mass-spring model with the closed-form oil stiffness, and the
-RK4 stability polynomial.
+the cylinder force A1 p_1 - A2 p_2, the first-order valve and the check-valve
+balance in closed form, a hand-built 2-DOF mass-spring model with the
+closed-form oil stiffness, and the RK4 stability polynomial.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -17,8 +19,6 @@ from suspension_ocp.control.force_loop import force_loop
 from suspension_ocp.control.passive import passive
 from suspension_ocp.exceptions import SimulationError
 from suspension_ocp.models.coupled import (
-    HYDRAULIC_OUTPUTS,
-    HYDRAULIC_STATES,
     actuator_report,
     hydraulic_quarter_car,
     recommended_step,
@@ -26,24 +26,90 @@ from suspension_ocp.models.coupled import (
 )
 from suspension_ocp.models.hydraulic.chamber import check_valve_margin
 from suspension_ocp.models.hydraulic.params import ActuatorParams
-from suspension_ocp.models.quarter_car import QUARTER_CAR_OUTPUTS, QUARTER_CAR_STATES, quarter_car
+from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.road import bump_road, iso8608_road
 from suspension_ocp.sim.simulate import simulate
 
 G = 9.80665
 
 
-def test_labels(hplant):
-    assert hplant.state_names == QUARTER_CAR_STATES + (
-        "spool_position [m]", "chamber_pressure_1 [Pa]", "chamber_pressure_2 [Pa]")
-    assert hplant.state_names == HYDRAULIC_STATES
-    assert hplant.input_names == ("spool_command [m]",)
-    assert hplant.output_names[: len(QUARTER_CAR_OUTPUTS)] == QUARTER_CAR_OUTPUTS
-    for name in ("total_actuator_force [N]", "load_pressure [Pa]", "chamber_pressure_1 [Pa]",
-                 "chamber_pressure_2 [Pa]", "spool_position [m]", "piston_velocity [m/s]"):
-        assert name in hplant.output_names
-    assert hplant.output_names == HYDRAULIC_OUTPUTS
-    assert any("F_0" in n for n in hplant.notes)
+SI_UNITS = {"m", "m/s", "m/s^2", "N", "Pa", "m^3/s"}
+"""The units the coupled plant's signals can have (SI, no prefixes)."""
+
+UNIT_OF_QUANTITY = (
+    ("pressure", "Pa"), ("force", "N"), ("tire_load", "N"), ("accel", "m/s^2"),
+    ("velocity", "m/s"), ("flow", "m^3/s"), ("deflection", "m"), ("displacement", "m"),
+    ("position", "m"), ("command", "m"),
+)
+"""What each kind of signal is measured in, by the word its name ends on."""
+
+
+def test_labels_carry_si_units(hplant):
+    labels = hplant.state_names + hplant.input_names + hplant.output_names
+    for label in labels:
+        match = re.fullmatch(r"([a-z0-9_]+) \[([^\]]+)\]", label)
+        assert match, f"{label!r} is not 'name [unit]'"
+        name, unit = match.groups()
+        assert unit in SI_UNITS, label
+        kinds = [u for word, u in UNIT_OF_QUANTITY if word in name]
+        assert kinds and unit == kinds[0], label
+    assert len(set(hplant.output_names)) == len(hplant.output_names)
+    assert len(set(hplant.state_names)) == len(hplant.state_names)
+
+
+def _random_states(hplant, rng, n):
+    # Around the operating point: deflections of cm, velocities of m/s, spool within
+    # its travel, pressures within +/-4 MPa (all inside [p_o, p_s]).
+    for _ in range(n):
+        yield hplant.x_eq + np.concatenate([rng.normal(0, [0.01, 0.005, 0.3, 0.5]),
+                                            rng.uniform(-1, 1, 3) * [1.5e-3, 4e6, 4e6]])
+
+
+def test_outputs_are_the_physics_of_the_states(hplant):
+    # Table 4: A1 = 5.67e-3 m^2, A2 = 1.26e-3 m^2, m_s = 5580 kg; B_p and tau_v are the
+    # documented defaults (1500 N s/m, 2 ms).
+    a1, a2, ms, b_p, tau_v = 5.67e-3, 1.26e-3, 5580.0, 1500.0, 2e-3
+    rng = np.random.default_rng(35)
+    for x in _random_states(hplant, rng, 20):
+        state = dict(zip(hplant.state_names, x))
+        command = rng.uniform(-1.5e-3, 1.5e-3)
+        w = rng.normal(0, [0.01, 0.5])
+        y = hplant.evaluate_outputs(x, [command], w)
+        rate = dict(zip(hplant.state_names, np.array(hplant.dynamics(x, [command], w)).ravel()))
+        p1, p2 = state["chamber_pressure_1 [Pa]"], state["chamber_pressure_2 [Pa]"]
+        v_p = state["body_velocity [m/s]"] - state["wheel_velocity [m/s]"]
+        assert y["chamber_pressure_1"] == p1 and y["chamber_pressure_2"] == p2
+        assert y["spool_position"] == state["spool_position [m]"]
+        assert y["piston_velocity"] == pytest.approx(v_p, rel=1e-12, abs=1e-15)
+        assert y["suspension_deflection"] == state["suspension_deflection [m]"]
+        total = a1 * p1 - a2 * p2
+        # Same products in another order: rounding of the ~60 kN terms, 1e-12 relative.
+        assert y["total_actuator_force"] == pytest.approx(total, rel=1e-12)
+        assert y["load_pressure"] == pytest.approx(p1 - a2 / a1 * p2, rel=1e-12)
+        assert y["actuator_force"] == pytest.approx(total - b_p * v_p - ms * G,
+                                                    rel=1e-12, abs=1e-12 * ms * G)
+        # Inside [p_o, p_s] the check valves are shut.
+        assert y["check_valve_flow"] == 0.0
+        # The spool state follows the first-order valve (command inside the travel).
+        assert rate["spool_position [m]"] == pytest.approx(
+            (command - state["spool_position [m]"]) / tau_v, rel=1e-12)
+
+
+def test_check_valve_flow_closed_form(hplant):
+    # Relief on chamber 1 at p_s + 1 MPa and make-up on chamber 2 at p_o - 1 MPa, both
+    # beyond the 2 delta = 0.2 MPa opening band: g A_i (|p - bound| - delta), with the
+    # documented g = 3e-6 m/(s Pa) and delta = 0.1 MPa.
+    g, delta = 3e-6, 1e5
+    x = hplant.x_eq.copy()
+    i1, i2 = hplant.state_index("chamber_pressure_1"), hplant.state_index("chamber_pressure_2")
+    for p1, p2, ref in (
+        (2.5e7 + 1e6, 1.2e7, g * 5.67e-3 * (1e6 - delta)),
+        (1.2e7, -1e6, g * 1.26e-3 * (1e6 - delta)),
+        (2.5e7 + 1e6, -1e6, g * (5.67e-3 + 1.26e-3) * (1e6 - delta)),
+    ):
+        x[i1], x[i2] = p1, p2
+        y = hplant.evaluate_outputs(x, hplant.u_eq)
+        assert y["check_valve_flow"] == pytest.approx(ref, rel=1e-12)
 
 
 def test_equilibrium_carries_the_static_load(hplant):
@@ -59,7 +125,8 @@ def test_equilibrium_carries_the_static_load(hplant):
 
 
 def test_mechanics_are_the_quarter_car(hplant):
-    # Same equations of motion as the ideal-force plant with u = the cylinder's increment.
+    # Same equations of motion and the same first outputs, at the same positions, as the
+    # ideal-force plant with u = the cylinder's increment.
     qc = quarter_car()
     rng = np.random.default_rng(3)
     i_f = hplant.output_index("actuator_force")
@@ -72,6 +139,11 @@ def test_mechanics_are_the_quarter_car(hplant):
         ref = np.array(qc.dynamics(x[:4], [force], w)).ravel()
         # Same arithmetic in another graph: rounding only.
         assert np.allclose(got, ref, rtol=1e-12, atol=1e-9)
+        y_h = np.array(hplant.outputs(x, hplant.u_eq, w)).ravel()
+        y_q = np.array(qc.outputs(x[:4], [force], w)).ravel()
+        for i, label in enumerate(qc.output_names):
+            assert hplant.output_index(label) == i
+            assert y_h[i] == pytest.approx(y_q[i], rel=1e-12, abs=1e-9), label
     # Extension (x_p > 0) with the valve closed grows chamber 1: its pressure falls.
     x = hplant.x_eq.copy()
     x[2] = 0.1  # body moving up, wheel still: dx_p = +0.1 m/s

@@ -7,12 +7,14 @@ quarter car driven by the same outer controller.
 
 from __future__ import annotations
 
+import re
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from suspension_ocp.control.base import cascade, make_controller
-from suspension_ocp.control.force_loop import FORCE_LOOP_AUX, force_loop
+from suspension_ocp.control.force_loop import force_loop
 from suspension_ocp.control.passive import passive
 from suspension_ocp.exceptions import ControllerError
 from suspension_ocp.models.quarter_car import quarter_car
@@ -39,18 +41,75 @@ def _step_run(plant, dt, period, level, *, k_p, t_on=0.05, t_off=None, duration=
     return simulate(plant, ctl, _flat(duration), dt=dt, duration=duration, reference=ref)
 
 
-def test_interface(hplant, step):
+def test_labels_carry_si_units(hplant, step):
     ctl = force_loop(hplant, k_p=200.0, period=step[1])
-    assert ctl.measurement_names == hplant.output_names
-    assert ctl.command_names == hplant.input_names
-    assert ctl.reference_names == ("force_demand [N]",)
-    assert "saturated [-]" in ctl.aux_names and "force_error [N]" in ctl.aux_names
-    assert ctl.aux_names == FORCE_LOOP_AUX
+    for label in ctl.reference_names + ctl.state_names + ctl.aux_names + ctl.command_names:
+        match = re.fullmatch(r"[a-z0-9_]+ \[([^\]]+)\]", label)
+        assert match and match.group(1) in {"N", "m", "m/s", "-"}, label
+
+
+def test_holds_the_operating_point(hplant, step):
+    ctl = force_loop(hplant, k_p=200.0, period=step[1])
     # At the operating point with F_d = 0 it holds the equilibrium spool.
     y = np.array(hplant.outputs(hplant.x_eq, hplant.u_eq, [0, 0])).ravel()
     _, u, aux = ctl(ctl.x0, y, [0.0])
+    aux = dict(zip(ctl.aux_names, aux))
     assert abs(u[0] - hplant.u_eq[0]) < 1e-3 * 2e-3
-    assert aux[0] == 0.0 and abs(aux[1]) < 1e-6
+    assert aux["saturated [-]"] == 0.0 and abs(aux["force_error [N]"]) < 1e-6
+
+
+def test_one_sample_is_the_loop_physics(hplant, step):
+    # One sample at random plant states, loop states and demands, against closed forms:
+    # the cylinder force A1 p_1 - A2 p_2 - B_p v_p - m_s g (Table 4, B_p = 1500 N s/m), the
+    # force envelope of the pressure band [m, p_s - m] (m = 0.2 % of p_s), and the
+    # first-order valve exp(-T/tau_v) (tau_v = 2 ms) its lag compensation inverts.
+    period = step[1]
+    a1, a2, b_p, weight, x_max = 5.67e-3, 1.26e-3, 1500.0, 5580 * G, 2e-3
+    p_lo, p_hi = 0.002 * 2.5e7, 0.998 * 2.5e7
+    lag = np.exp(-period / 2e-3)
+    ctl = force_loop(hplant, k_p=200.0, period=period)
+    rng = np.random.default_rng(27)
+    unsaturated = 0
+    for trial in range(40):
+        x = hplant.x_eq + np.concatenate([rng.normal(0, [0.01, 0.005, 0.1, 0.2]),
+                                          rng.uniform(-1, 1, 3) * [5e-4, 2e6, 2e6]])
+        y = np.array(hplant.outputs(x, hplant.u_eq, [0.0, 0.0])).ravel()
+        meas = dict(zip(hplant.output_names, y))
+        p1, p2 = meas["chamber_pressure_1 [Pa]"], meas["chamber_pressure_2 [Pa]"]
+        v_p = meas["piston_velocity [m/s]"]
+        # Every fourth demand lies beyond the push or pull envelope.
+        beyond = trial % 4 == 0
+        f_d = rng.choice([-1, 1]) * 2e5 if beyond else rng.uniform(-3e4, 3e4)
+        # Loop states near a steady run, so that most commands stay inside the travel
+        # (the lag compensation multiplies spool errors by 1/(1 - lag) ~ 10).
+        xc = np.array([f_d + b_p * v_p + weight + rng.normal(0, 500.0), rng.normal(0, 2e-5),
+                       v_p + rng.normal(0, 0.01)])
+        xc_next, u, aux = ctl(xc, y, [f_d])
+        aux = dict(zip(ctl.aux_names, aux))
+        force = a1 * p1 - a2 * p2 - b_p * v_p - weight
+        assert aux["force [N]"] == pytest.approx(force, rel=1e-9, abs=1e-9 * weight)
+        assert aux["force_error [N]"] == pytest.approx(f_d - force, rel=1e-9, abs=1e-9 * weight)
+        if beyond:
+            edge = a1 * p_hi - a2 * p_lo if f_d > 0 else a1 * p_lo - a2 * p_hi
+            limited = edge - b_p * v_p - weight
+            assert aux["force_demand_limited [N]"] == pytest.approx(limited, rel=1e-12)
+            assert aux["saturated [-]"] == 1.0
+        else:
+            assert aux["force_demand_limited [N]"] == pytest.approx(f_d, abs=1e-9 * weight)
+        # The loop's state: the pressure-force demand F_d + B_p v_p + m_s g as clipped,
+        # the spool model advanced by the first-order valve, the velocity sample.
+        assert xc_next[0] == pytest.approx(aux["force_demand_limited [N]"] + b_p * v_p + weight,
+                                           rel=1e-12)
+        assert xc_next[1] == pytest.approx(lag * xc[1] + (1 - lag) * u[0], rel=1e-12, abs=1e-18)
+        assert xc_next[2] == v_p
+        assert abs(u[0]) <= x_max
+        if aux["saturated [-]"] == 0.0:
+            unsaturated += 1
+            # Unclipped, the command brings the modelled valve to the required spool in
+            # exactly one period.
+            assert lag * xc[1] + (1 - lag) * u[0] == pytest.approx(
+                aux["spool_command_required [m]"], rel=1e-9, abs=1e-15)
+    assert unsaturated >= 20  # the unclipped branch was exercised
 
 
 @pytest.mark.parametrize("k_p", [100.0, 300.0])
