@@ -59,7 +59,7 @@ KNOWN_OFFENDERS: frozenset[tuple[str, str]] = frozenset(
 
 MAX_LINES = 800
 # Files over MAX_LINES being split by other engineers: remove each as it lands.
-KNOWN_LONG_FILES = frozenset({"synthesis/tuning.py", "models/hydraulic.py", "road.py"})
+KNOWN_LONG_FILES = frozenset({"synthesis/tuning.py", "road.py"})
 
 
 def _module_name(path: Path) -> str:
