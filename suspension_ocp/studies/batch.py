@@ -10,13 +10,13 @@ cores, or a ``dask.distributed`` client's executor across machines.
 from __future__ import annotations
 
 import dataclasses
-import sys
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor
 from typing import Any
 
 from ..exceptions import SimulationError
 from ..params import VehicleParams
+from ..progress import Progress
 from ..road import road_from_name
 from ..sim.simulate import simulate
 from .designs import build_design
@@ -108,20 +108,21 @@ def run_batch(
     executor : concurrent.futures.Executor, optional
         E.g. ``ProcessPoolExecutor(max_workers=2)``; None runs in this process.
     progress : bool
-        One line per finished case on stderr.
+        Show the finished cases on stderr (:class:`~suspension_ocp.progress.Progress`).
     """
     cases = list(cases)
+    bar = Progress("batch", len(cases), enabled=progress)
     if executor is None:
         out = []
-        for i, case in enumerate(cases):
+        for case in cases:
             out.append(run_case(case))
-            _report(progress, i + 1, len(cases), case)
+            bar.advance(_describe(case))
         return out
     futures = [executor.submit(run_case, case) for case in cases]
     out = []
-    for i, (case, fut) in enumerate(zip(cases, futures)):
+    for case, fut in zip(cases, futures):
         out.append(fut.result())
-        _report(progress, i + 1, len(cases), case)
+        bar.advance(_describe(case))
     return out
 
 
@@ -143,8 +144,6 @@ def grid(**axes: Iterable[Any]) -> list[Case]:
     return [Case(**c) for c in combos]
 
 
-def _report(progress: bool, done: int, total: int, case: Case) -> None:
-    if progress:
-        print(f"[batch {done}/{total}] {case.design} on {case.road} at {case.speed:g} m/s, "
-              f"seed {case.seed}, m_s x{case.sprung_mass_factor:g}", file=sys.stderr,
-              flush=True)
+def _describe(case: Case) -> str:
+    return (f"{case.design} on {case.road} at {case.speed:g} m/s, seed {case.seed}, "
+            f"m_s x{case.sprung_mass_factor:g}")

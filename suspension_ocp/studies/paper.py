@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import sys
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -26,6 +25,7 @@ from ..plotting import (
     plot_time_series,
     save_figure,
 )
+from ..progress import Progress
 from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
 from .designs import DESIGNS, build_design
@@ -86,11 +86,6 @@ class StudySettings:
     bump_onset: float = 1.0
     sweep_speeds_kmh: tuple[float, ...] = (5.0, 15.0, 25.0, 35.0)
     controllers: tuple[str, ...] = ("passive", "lqr", "fpl")
-
-
-def _say(progress: bool, text: str) -> None:
-    if progress:
-        print(text, file=sys.stderr, flush=True)
 
 
 def design_scores(road: Any, *, names: Iterable[str] = ("passive", "lqr", "lqg", "fpl"),
@@ -161,14 +156,14 @@ def run_paper_study(
     out.mkdir(parents=True, exist_ok=True)
     names = _available(settings.controllers)
     started = time.perf_counter()
+    say = Progress("study", enabled=progress)
 
     table: dict[str, dict[str, dict[str, Any]]] = {"iso-c": {}, "bump": {}}
     runs: dict[str, dict[str, Any]] = {"iso-c": {}, "bump": {}}
     roads: dict[str, Any] = {}
     for road_name in ("iso-c", "bump"):
         for name in names:
-            _say(progress, f"[study] {LABELS.get(name, name)} on {road_name} at "
-                           f"{settings.speed:g} m/s ...")
+            say.note(f"{LABELS.get(name, name)} on {road_name} at {settings.speed:g} m/s ...")
             _, road, result = run_case(name, road_name, speed=settings.speed, settings=settings)
             roads[road_name] = road
             runs[road_name][name] = result
@@ -177,14 +172,14 @@ def run_paper_study(
     sweep: dict[str, dict[str, list[float]]] = {n: {k: [] for k in INDICATORS} for n in names}
     for kmh in settings.sweep_speeds_kmh:
         for name in names:
-            _say(progress, f"[study] {LABELS.get(name, name)} on iso-c at {kmh:g} km/h ...")
+            say.note(f"{LABELS.get(name, name)} on iso-c at {kmh:g} km/h ...")
             _, _, result = run_case(name, "iso-c", speed=kmh / 3.6, settings=settings)
             for k in INDICATORS:
                 sweep[name][k].append(result.metrics[k])
 
     unilateral = {}
     for name in [n for n in ("passive", "fpl") if n in names]:
-        _say(progress, f"[study] {LABELS.get(name, name)} on bump with a unilateral tire ...")
+        say.note(f"{LABELS.get(name, name)} on bump with a unilateral tire ...")
         design = build_design(name, speed=settings.speed, road_class=settings.road_class,
                               tire="unilateral")
         road = bump_road(speed=settings.speed, onset=settings.bump_onset,
@@ -192,7 +187,7 @@ def run_paper_study(
         unilateral[name] = dict(simulate(design.plant, design.controller, road,
                                          dt=design.dt).metrics)
 
-    _say(progress, "[study] optimal bound (full preview, IPOPT) on both roads ...")
+    say.note("optimal bound (full preview, IPOPT) on both roads ...")
     bounds = {}
     for road_name in ("iso-c", "bump"):
         bounds[road_name] = design_scores(roads[road_name], names=names)
@@ -203,7 +198,7 @@ def run_paper_study(
     _write_figures(out, settings, roads, runs, sweep, names)
     _write_metrics_json(out, settings, table, sweep, runs, fast, unilateral)
     _write_readme(out, settings, table, sweep, names, fast, unilateral)
-    _say(progress, f"[study] done in {time.perf_counter() - started:.1f} s; wrote {out}/")
+    say.note(f"done in {time.perf_counter() - started:.1f} s; wrote {out}/")
     return {"table5": table, "sweep": sweep}
 
 
