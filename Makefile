@@ -39,7 +39,7 @@ test-notebooks: $(VENV)/.installed-test
 
 bench: $(VENV)/.installed-test
 	$(PY) benchmarks/simulation.py
-	$(PY) benchmarks/tuning.py
+	$(PY) benchmarks/lqr_tuning.py
 	$(PY) benchmarks/compile.py
 
 lint: $(VENV)/.installed-test

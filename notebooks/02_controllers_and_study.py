@@ -42,8 +42,9 @@ from suspension_ocp.params import VehicleParams
 from suspension_ocp.plotting import plot_pareto
 from suspension_ocp.studies.designs import build_design
 from suspension_ocp.studies.paper import StudySettings, run_paper_study
+from suspension_ocp.synthesis.h2 import RMSBounds, pareto_front
+from suspension_ocp.synthesis.lqr_tuning import search_lqr_weights
 from suspension_ocp.synthesis.margins import loop_margins, loop_transfer
-from suspension_ocp.synthesis.tuning import pareto_front, search_lqr_weights
 
 FAST = os.environ.get("SUSPENSION_OCP_FAST", "0") == "1"
 SPEED = 10.0  # m/s: the paper's 36 km/h
@@ -66,7 +67,8 @@ print(f"fast mode: {FAST}")
 # %%
 vehicle = VehicleParams.paper()
 linear = quarter_car(vehicle).linearize()
-search = search_lqr_weights(linear, roughness="C", speed=SPEED, vehicle=vehicle)
+bounds = RMSBounds.paper(vehicle)  # 3 sigma: travel, static wheel load, 86 kN
+search = search_lqr_weights(linear, roughness="C", speed=SPEED, bounds=bounds)
 K_lqr = search.K
 print(search.summary())
 print("K =", np.array2string(K_lqr.ravel(), precision=4), "(u = -K x, N per state unit)")
@@ -172,7 +174,7 @@ pd.DataFrame(
 # LQR is held to the paper's weight structure and to the margins of 2.1.
 
 # %%
-front = pareto_front(linear, roughness="C", speed=SPEED, tire_load_bounds=10, vehicle=vehicle,
+front = pareto_front(linear, roughness="C", speed=SPEED, tire_load_bounds=10, bounds=bounds,
                      progress=False)
 ax = plot_pareto(front, markers={
     "passive": (search.passive_rms["body_accel"], search.passive_rms["dynamic_tire_load"]),

@@ -222,21 +222,17 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from .models.quarter_car import quarter_car
     from .plotting import plot_pareto, save_figure
     from .studies.designs import build_design, tuned_lqr
-    from .synthesis.tuning import (
-        closed_loop_rms,
-        controller_rms,
-        h2_state_feedback,
-        inverse_lqr,
-        pareto_front,
-    )
+    from .synthesis.covariance import closed_loop_rms, controller_rms
+    from .synthesis.h2 import RMSBounds, h2_state_feedback, pareto_front
+    from .synthesis.inverse_lqr import inverse_lqr
 
     vehicle = _vehicle(args)
     sys_lin = quarter_car(vehicle).linearize()
     road_class = _road_class(args.road)
-    bounds = dict(max_deflection_rms=args.max_deflection_rms,
-                  max_tire_load_rms=args.max_tire_load_rms, max_force_rms=args.max_force_rms)
-    design = h2_state_feedback(sys_lin, roughness=road_class, speed=args.speed,
-                               vehicle=vehicle, **bounds)
+    bounds = RMSBounds.paper(vehicle, suspension_deflection=args.max_deflection_rms,
+                             dynamic_tire_load=args.max_tire_load_rms,
+                             actuator_force=args.max_force_rms)
+    design = h2_state_feedback(sys_lin, roughness=road_class, speed=args.speed, bounds=bounds)
     print(design.summary())
     inv = inverse_lqr(sys_lin, design.K, structure="paper")
     print(inv.summary())
@@ -244,9 +240,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         front = pareto_front(sys_lin, roughness=road_class, speed=args.speed,
-                             tire_load_bounds=args.pareto,
-                             max_deflection_rms=args.max_deflection_rms,
-                             max_force_rms=args.max_force_rms, vehicle=vehicle, progress=True)
+                             tire_load_bounds=args.pareto, bounds=bounds, progress=True)
         csv_path = front.to_csv(out / "pareto.csv")
         zero = np.zeros((1, sys_lin.n_states))
         points = {"PS": closed_loop_rms(sys_lin, zero, roughness=road_class, speed=args.speed),

@@ -23,6 +23,7 @@ from .exceptions import ParameterError
 
 __all__ = [
     "GRAVITY",
+    "DEFAULT_FORCE_AUTHORITY",
     "ParamsBase",
     "VehicleParams",
     "quantity",
@@ -33,6 +34,21 @@ __all__ = [
 
 GRAVITY = 9.80665
 """Standard gravity g_n (m/s^2), ISO 80000-3."""
+
+DEFAULT_FORCE_AUTHORITY = 86.0e3
+"""Incremental force authority of the paper's actuator about the static load (N).
+
+The force command of every design is the increment about the static load the
+cylinder carries (docs/paper-reading.md), so its limit is the cylinder's
+headroom either way. With Table 4's areas and supply pressure the cylinder
+pushes at most ``A1 p_s = 5.67e-3 * 25e6 = 141.75 kN`` and pulls at most
+``A2 p_s = 1.26e-3 * 25e6 = 31.5 kN`` (section 2.3); it carries the sprung
+weight ``m_s g = 5580 * 9.80665 = 54.72 kN``. The headroom is
+``141.75 - 54.72 = 87.0 kN`` in push and ``31.5 + 54.72 = 86.2 kN`` in pull;
+the smaller, rounded down, is 86 kN either way. Used as the clip of the outer
+controllers' demand and, through ``n_sigma`` standard deviations, as the RMS
+force bound of the tuning (:meth:`~suspension_ocp.synthesis.h2.RMSBounds.paper`).
+"""
 
 
 def quantity(

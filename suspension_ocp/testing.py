@@ -40,7 +40,7 @@ def assert_margins(
           checked and the messages name the operating point;
         * a ``(plant, controller)`` tuple, passed to :func:`loop_margins`;
         * a design with attributes ``system`` and ``K`` (e.g. an
-          :class:`~suspension_ocp.synthesis.tuning.H2Design`), ``u = -K x``.
+          :class:`~suspension_ocp.synthesis.h2.H2Design`), ``u = -K x``.
     min_gain_margin_db : float or None
         Required gain margin both ways (dB); default 6 dB (a factor 2 up and
         down). ``None`` skips the check.

@@ -145,7 +145,7 @@ def test_force_stays_inside_the_cylinder_envelope(table5, road, name, vehicle):
 def test_fpl_stationary_loop_keeps_deflection_below_passive(plant):
     """Over the stationary road (long waves included) the linearised FPL loop still
     reduces the deflection: the position loop must not hold the body against the road."""
-    from suspension_ocp.synthesis.tuning import closed_loop_rms, controller_rms
+    from suspension_ocp.synthesis.covariance import closed_loop_rms, controller_rms
 
     d = build_design("fpl", ideal_force=True)
     lin = plant.linearize()

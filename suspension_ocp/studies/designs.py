@@ -15,7 +15,7 @@ Design choices (each one is printed in ``Design.notes``):
   eigenvalues near -2.5e4 1/s) and the force loop runs at 0.2 ms
   (:func:`~suspension_ocp.models.coupled.recommended_step`); outer controllers
   run at the same period. On the ideal-force car everything runs at 1 ms.
-- LQR weights: :func:`~suspension_ocp.synthesis.tuning.search_lqr_weights` (the
+- LQR weights: :func:`~suspension_ocp.synthesis.lqr_tuning.search_lqr_weights` (the
   paper's NSGA-II stand-in) for class C at 10 m/s, used at every speed, as the
   paper uses one LQR for its speed sweep.
 - The demand of every outer controller is clipped at the cylinder's
@@ -36,10 +36,11 @@ from ..exceptions import ControllerError
 from ..models.linear import LinearSystem
 from ..models.plant import Plant
 from ..models.quarter_car import check_tire, quarter_car
-from ..params import VehicleParams
+from ..params import DEFAULT_FORCE_AUTHORITY, VehicleParams
+from ..synthesis.h2 import RMSBounds
 from ..synthesis.kalman import discrete_kalman, road_velocity_intensity
 from ..synthesis.lqr import LQRResult, paper_lqr
-from ..synthesis.tuning import DEFAULT_FORCE_AUTHORITY, search_lqr_weights
+from ..synthesis.lqr_tuning import search_lqr_weights
 
 __all__ = ["Design", "DESIGNS", "build_design", "design_names", "FORCE_LOOP_GAIN",
            "tuned_lqr"]
@@ -86,7 +87,8 @@ class Design:
 def tuned_lqr(vehicle: VehicleParams, road_class: str = "C", speed: float = 10.0) -> LQRResult:
     """The paper-style LQR baseline: weights from the grid search, as an :class:`LQRResult`."""
     sys = quarter_car(vehicle).linearize()
-    found = search_lqr_weights(sys, roughness=road_class, speed=speed, vehicle=vehicle)
+    found = search_lqr_weights(sys, roughness=road_class, speed=speed,
+                               bounds=RMSBounds.paper(vehicle))
     w = found.weights
     return paper_lqr(sys, q1=w["q1"], q2=w["q2"], q3=w["q3"], q4=w["q4"], r=w["r"])
 

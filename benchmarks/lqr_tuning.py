@@ -1,4 +1,4 @@
-"""H2 LMI versus NSGA-II tuning of the paper's LQR weights: best RMS body acceleration and time.
+"""Tuning of the paper's LQR weights: H2 LMI versus NSGA-II, and the cost of the grid search.
 
 Both designs minimise the RMS body acceleration of the linear quarter car on
 the ISO 8608 class C road at 10 m/s, subject to the paper's RMS bounds (3 sigma
@@ -6,9 +6,15 @@ travel within 110 mm, tire load below the static wheel load, force within
 86 kN). The LMI optimises over all static state feedbacks at once; NSGA-II
 searches the five LQR weights q1..q4, r (paper (30)-(31), Table 5 "LQR").
 
+Then the deterministic grid search the designs use (``search_lqr_weights``,
+1584 candidates) is timed, and its Riccati solves alone, through
+``lqr.paper_lqr`` (input checks, PBH tests, closed-loop poles and Riccati
+residual included) against bare scipy (``solve_continuous_are`` on the same
+weights) in the same run.
+
 Run::
 
-    .venv/bin/python benchmarks/tuning.py [--pop-size 40] [--n-gen 40] [--seed 1]
+    .venv/bin/python benchmarks/lqr_tuning.py [--pop-size 40] [--n-gen 40] [--seed 1]
 
 Prints figures; it is not a pass/fail test. BLAS threads are pinned to one
 (before numpy loads) because the 4x4 Riccati solves inside NSGA-II run ~10x
@@ -23,11 +29,46 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import statistics  # noqa: E402
 import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+import scipy.linalg as sla  # noqa: E402
 
 from suspension_ocp.models.quarter_car import quarter_car  # noqa: E402
 from suspension_ocp.params import VehicleParams  # noqa: E402
-from suspension_ocp.synthesis.tuning import h2_state_feedback, nsga2_lqr_tuning  # noqa: E402
+from suspension_ocp.synthesis.h2 import h2_state_feedback  # noqa: E402
+from suspension_ocp.synthesis.lqr import PAPER_OUTPUTS, output_weights, paper_lqr  # noqa: E402
+from suspension_ocp.synthesis.lqr_tuning import (  # noqa: E402
+    nsga2_lqr_tuning,
+    search_lqr_weights,
+)
+
+# The default grid of search_lqr_weights: log10 q1, log10 q2, q4, r (q3 = 1).
+GRID = [(10.0**a, 10.0**b, 1.0, q4, r) for a in range(0, 9) for b in range(0, 11)
+        for q4 in (0.0, 1.0, 1e2, 1e4) for r in (1e-10, 1e-8, 1e-7, 1e-6)]
+
+
+def _riccati_checked(sys) -> None:
+    for q1, q2, q3, q4, r in GRID:
+        paper_lqr(sys, q1=q1, q2=q2, q3=q3, q4=q4, r=r)
+
+
+def _riccati_bare(sys) -> None:
+    for q in GRID:
+        Q, R, N = output_weights(sys, weights=dict(zip(PAPER_OUTPUTS, q[:4], strict=True)),
+                                 control_weight=q[4])
+        S = sla.solve_continuous_are(sys.A, sys.B, Q, R, s=N)
+        np.linalg.solve(R, sys.B.T @ S + N.T)
+
+
+def _median_time(fn, *args, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn(*args)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
 
 
 def main() -> None:
@@ -37,6 +78,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--roughness", default="C")
     parser.add_argument("--speed", type=float, default=10.0, help="m/s")
+    parser.add_argument("--repeat", type=int, default=5, help="timings of the grid search")
     args = parser.parse_args()
 
     sys = quarter_car(VehicleParams.paper()).linearize()
@@ -62,6 +104,16 @@ def main() -> None:
     print(f"NSGA-II / LMI: objective ratio {ga.objective_rms / lmi.rms['body_accel']:.6f}, "
           f"time ratio {t_ga / t_lmi:.1f} ({ga.n_evaluations} LQR evaluations)")
     print("NSGA-II weights: " + ", ".join(f"{k} = {v:.4g}" for k, v in ga.weights.items()))
+
+    t_search = _median_time(search_lqr_weights, sys, repeat=args.repeat)
+    t_checked = _median_time(_riccati_checked, sys, repeat=args.repeat)
+    t_bare = _median_time(_riccati_bare, sys, repeat=args.repeat)
+    print()
+    print(f"grid search, {len(GRID)} candidates (median of {args.repeat}):")
+    print(f"  search_lqr_weights                 {t_search:8.3f} s")
+    print(f"  Riccati solves via lqr.paper_lqr   {t_checked:8.3f} s")
+    print(f"  same solves, bare scipy            {t_bare:8.3f} s   "
+          f"(lqr()'s checks, poles and residual: x{t_checked / t_bare:.2f})")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,357 @@
+"""Tuning of the paper's LQR weights q1..q4, r (30)-(31) for random-road performance.
+
+Two searches over the weights of :func:`~suspension_ocp.synthesis.lqr.paper_lqr`,
+both scoring each candidate by its stationary RMS values on an ISO 8608 road
+(:mod:`~suspension_ocp.synthesis.covariance`) under :class:`RMSBounds`:
+
+* :func:`search_lqr_weights`: a deterministic grid search with a floor on the
+  stability margins, the project's stand-in for the paper's NSGA-II tuning
+  (Table 5, "LQR"); the designs of :mod:`~suspension_ocp.studies.designs` use it;
+* :func:`nsga2_lqr_tuning`: the paper's way, a genetic search (pymoo's
+  NSGA-II) minimising the RMS body acceleration, for comparison with the H2
+  LMI (:func:`~suspension_ocp.synthesis.h2.h2_state_feedback`), which bounds
+  every static gain, LQR gains included.
+
+Every gain comes from :func:`~suspension_ocp.synthesis.lqr.paper_lqr`, checks
+included (a candidate it rejects is discarded). Gains are for ``u = -K x``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..exceptions import InfeasibleDesignError, SuspensionOCPError, SynthesisError
+from ..models.linear import LinearSystem
+from ..validation import check_number
+from .covariance import _channels, _covariance, _rms_from, road_velocity_psd
+from .h2 import RMSBounds, _bounds_or_paper, _setup
+from .lqr import PAPER_OUTPUTS, paper_lqr
+from .margins import Margins, loop_margins
+
+__all__ = [
+    "NSGA2Result",
+    "nsga2_lqr_tuning",
+    "LQRWeightSearch",
+    "search_lqr_weights",
+]
+
+
+def _paper_gain(sys: LinearSystem, q: Sequence[float], r: float) -> np.ndarray:
+    """LQR gain (``u = -K x``) of the paper's weights ``q = (q1, q2, q3, q4)`` and ``r``."""
+    return paper_lqr(sys, q1=q[0], q2=q[1], q3=q[2], q4=q[3], r=r).K
+
+
+def _grid(name: str, values: Sequence[float], *, minimum: float | None,
+          strict: bool = True) -> list[float]:
+    """A non-empty grid of finite numbers in range, or a typed error naming it."""
+    try:
+        items = [] if isinstance(values, (str, bytes)) else list(values)
+    except TypeError:
+        items = []
+    if not items:
+        raise SuspensionOCPError(f"{name} must be a non-empty sequence of numbers; got "
+                                 f"{values!r}")
+    return [check_number(f"{name}[{i}]", v, minimum=minimum, strict=strict,
+                         error=SuspensionOCPError) for i, v in enumerate(items)]
+
+
+@dataclasses.dataclass(frozen=True)
+class NSGA2Result:
+    """Result of :func:`nsga2_lqr_tuning`.
+
+    Attributes
+    ----------
+    weights : mapping
+        Best paper-structure weights ``{"q1".."q4", "r"}`` (SI, see
+        :func:`~suspension_ocp.synthesis.lqr.paper_lqr`).
+    K : ndarray
+        Their LQR gain (``u = -K x``).
+    rms : mapping
+        Achieved RMS of :data:`~suspension_ocp.synthesis.covariance.QUANTITIES`
+        (Lyapunov evaluation).
+    objective_rms : float
+        Best RMS body acceleration (m/s^2); ``inf`` if no feasible design was found.
+    feasible : bool
+        Whether the best individual meets every bound.
+    bounds : mapping
+        RMS bounds used.
+    n_evaluations : int
+        Number of LQR designs evaluated.
+    wall_time : float
+        Wall time of the search (s).
+    seed : int
+    """
+
+    weights: Mapping[str, float]
+    K: np.ndarray
+    rms: Mapping[str, float]
+    objective_rms: float
+    feasible: bool
+    bounds: Mapping[str, float]
+    n_evaluations: int
+    wall_time: float
+    seed: int
+
+
+def nsga2_lqr_tuning(
+    sys: LinearSystem,
+    *,
+    roughness: str | float,
+    speed: float,
+    bounds: RMSBounds | None = None,
+    pop_size: int = 40,
+    n_gen: int = 40,
+    seed: int = 0,
+    log10_span: float = 4.0,
+) -> NSGA2Result:
+    """Tune the paper's LQR weights q1..q4, r with NSGA-II (pymoo), as the paper does.
+
+    The decision variables are ``log10`` of the weights relative to a natural
+    scale (``1 / s^2`` for an output whose passive RMS is ``s``; for ``r``, the
+    inverse square of the RMS force bound), each in ``[-log10_span,
+    +log10_span]``. The objective is the RMS body acceleration of the LQR loop
+    (Lyapunov evaluation, :func:`~suspension_ocp.synthesis.covariance.closed_loop_rms`),
+    the constraints ``rms / bound - 1 <= 0`` for the finite ``bounds``.
+
+    Requires the optional dependency ``pymoo`` (``pip install suspension_ocp[nsga]``).
+
+    Parameters
+    ----------
+    sys, roughness, speed, bounds
+        As in :func:`~suspension_ocp.synthesis.h2.h2_state_feedback` (default
+        bounds :meth:`RMSBounds.paper`).
+    pop_size, n_gen : int
+        Population size and number of generations.
+    seed : int
+        Seed of pymoo's random generator.
+    log10_span : float
+        Half-width of the log10 search box around the natural weight scale.
+
+    Returns
+    -------
+    NSGA2Result
+    """
+    try:
+        from pymoo.algorithms.moo.nsga2 import NSGA2
+        from pymoo.core.problem import Problem
+        from pymoo.optimize import minimize
+    except ImportError:
+        raise SynthesisError(
+            "nsga2_lqr_tuning needs the optional package pymoo; install it with "
+            "`pip install suspension_ocp[nsga]` (or `pip install pymoo`)"
+        ) from None
+    for name, v in (("pop_size", pop_size), ("n_gen", n_gen)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise SuspensionOCPError(f"{name} must be an integer >= 1; got {v!r}")
+    span = check_number("log10_span", log10_span, "(decades)", error=SuspensionOCPError)
+    _, ch, rms_bounds, scaled = _setup(sys, roughness, speed, bounds)
+    limits = rms_bounds.as_dict()
+    P0 = _covariance(sys.A, ch.noise)
+    idx = [sys.output_index(o) for o in PAPER_OUTPUTS]
+    s_out = np.sqrt(np.einsum("ij,jk,ik->i", sys.C[idx], P0, sys.C[idx]))
+    f_ref = limits["actuator_force"] if math.isfinite(limits["actuator_force"]) else scaled.s_u
+    ref = np.concatenate([1.0 / s_out**2, [1.0 / f_ref**2]])
+    finite = list(rms_bounds.finite())
+    count = [0]
+
+    def evaluate(z: np.ndarray) -> tuple[float, list[float], np.ndarray, dict[str, float]]:
+        w = ref * 10.0**z
+        count[0] += 1
+        try:
+            K = _paper_gain(sys, w[:4], w[4])
+            rms = _rms_from(ch, _covariance(sys.A - sys.B @ K, ch.noise), K)
+        except (np.linalg.LinAlgError, ValueError):  # SynthesisError included
+            return 1e6, [1e6] * max(len(finite), 1), np.full((1, sys.n_states), np.nan), {}
+        g = [rms[n] / limits[n] - 1.0 for n in finite] or [-1.0]
+        return rms["body_accel"], g, K, rms
+
+    class _LQRWeights(Problem):
+        def __init__(self) -> None:
+            super().__init__(n_var=5, n_obj=1, n_ieq_constr=max(len(finite), 1),
+                             xl=-span * np.ones(5), xu=span * np.ones(5))
+
+        def _evaluate(self, x, out, *args, **kwargs):  # noqa: ANN001 - pymoo's signature
+            res = [evaluate(row) for row in np.atleast_2d(x)]
+            out["F"] = np.array([[r[0]] for r in res])
+            out["G"] = np.array([r[1] for r in res])
+
+    t0 = time.perf_counter()
+    res = minimize(_LQRWeights(), NSGA2(pop_size=pop_size), ("n_gen", n_gen), seed=int(seed),
+                   verbose=False)
+    wall = time.perf_counter() - t0
+    if res.X is None:  # no feasible individual: report the least-violating one
+        pop = res.pop
+        cv = pop.get("CV").ravel()
+        z_best = pop.get("X")[int(np.argmin(cv))]
+    else:
+        z_best = np.atleast_2d(res.X)[0]
+    obj, g, K, rms = evaluate(z_best)
+    w = ref * 10.0**z_best
+    feasible = bool(rms) and all(v <= 0 for v in g)
+    return NSGA2Result(
+        weights={"q1": w[0], "q2": w[1], "q3": w[2], "q4": w[3], "r": w[4]},
+        K=K,
+        rms=rms,
+        objective_rms=float(obj) if feasible else math.inf,
+        feasible=feasible,
+        bounds=limits,
+        n_evaluations=count[0] - 1,
+        wall_time=wall,
+        seed=int(seed),
+    )
+
+
+# ------------------------------------------------------------ paper-style LQR tuning
+
+
+@dataclasses.dataclass(frozen=True)
+class LQRWeightSearch:
+    """Result of :func:`search_lqr_weights`: the paper-style LQR baseline.
+
+    Attributes
+    ----------
+    weights : dict
+        ``q1..q4`` and ``r`` of the paper's cost (30)-(31) (``q3`` fixed to 1).
+    K : ndarray
+        Gain for ``u = -K x``.
+    objective : float
+        Mean of the three RMS ratios to passive (accel, deflection, tire load).
+    rms, passive_rms : dict
+        Achieved and passive stationary RMS (Lyapunov), SI units.
+    margins : Margins
+        At the actuator input, continuous time
+        (:func:`~suspension_ocp.synthesis.margins.loop_margins`).
+    evaluated, feasible : int
+        Candidates evaluated, and those meeting every bound and margin.
+    """
+
+    weights: dict[str, float]
+    K: np.ndarray
+    objective: float
+    rms: dict[str, float]
+    passive_rms: dict[str, float]
+    margins: Margins
+    evaluated: int
+    feasible: int
+
+    def summary(self) -> str:
+        """A few lines for a CLI."""
+        w = ", ".join(f"{k}={v:.3g}" for k, v in self.weights.items())
+        r = self.rms
+        return (f"LQR weights {w}\n  objective (mean RMS ratio to passive) {self.objective:.4f}"
+                f"\n  RMS accel {r['body_accel']:.4g} m/s^2, deflection "
+                f"{r['suspension_deflection']:.4g} m, tire load {r['dynamic_tire_load']:.4g} N, "
+                f"force {r['actuator_force']:.4g} N\n  {self.feasible} of {self.evaluated} "
+                "candidates feasible")
+
+
+def search_lqr_weights(
+    sys: LinearSystem,
+    *,
+    roughness: str | float = "C",
+    speed: float = 10.0,
+    bounds: RMSBounds | None = None,
+    min_gain_margin_db: float = 6.0,
+    min_phase_margin_deg: float = 45.0,
+    min_delay_margin_s: float = 5e-3,
+    log10_q1: Sequence[float] = tuple(range(0, 9)),
+    log10_q2: Sequence[float] = tuple(range(0, 11)),
+    q4_values: Sequence[float] = (0.0, 1.0, 1e2, 1e4),
+    r_values: Sequence[float] = (1e-10, 1e-8, 1e-7, 1e-6),
+) -> LQRWeightSearch:
+    """Tune the paper's LQR weights by a deterministic grid search (the NSGA-II stand-in).
+
+    The paper tuned its LQR baseline with NSGA-II on q1..q4 (section 3.2,
+    bounds incompletely printed). This search scores every grid point by the
+    paper's goal, reducing all three indicators together: the mean of
+    ``rms / rms_passive`` for body acceleration, suspension deflection and
+    dynamic tire load (stationary, Lyapunov), subject to RMS bounds (the
+    paper's 3-sigma bounds by default) and to the stability margins a CI check
+    asks for (gain, phase and delay margin at the actuator input). The margin
+    floor matters: without it the best scores come from "cheap control"
+    gains crossing over near 1000 rad/s, which a hydraulic actuator sampled at
+    1 ms cannot realise.
+
+    Parameters
+    ----------
+    sys : LinearSystem
+        The linearised quarter car (outputs of the paper's (4) and the design
+        quantities, a ``road_velocity`` disturbance).
+    roughness : str or float
+        ISO 8608 class or ``G_q(n0)`` (m^3) of the scoring road.
+    speed : float
+        Vehicle speed (m/s) of the scoring road.
+    bounds : RMSBounds, optional
+        RMS bounds every candidate must meet; default :meth:`RMSBounds.paper`
+        (pass ``RMSBounds.paper(vehicle)`` for another vehicle).
+    min_gain_margin_db : float
+        Floor on both gain margins (dB).
+    min_phase_margin_deg : float
+        Floor on the phase margin (deg).
+    min_delay_margin_s : float
+        Floor on the delay margin (s).
+    log10_q1, log10_q2 : sequence of float
+        Grid of ``log10 q1`` (q1 in 1/m^2) and ``log10 q2`` (1/m^2); ``q3 = 1``
+        (s^4/m^2) fixes the scale.
+    q4_values : sequence of float
+        Grid of ``q4 >= 0`` (s^2/m^2).
+    r_values : sequence of float
+        Grid of ``r > 0`` (1/N^2).
+
+    Returns
+    -------
+    LQRWeightSearch
+
+    Raises
+    ------
+    InfeasibleDesignError
+        If no grid point meets the bounds and the margins.
+    """
+    rms_bounds = _bounds_or_paper(bounds).as_dict()
+    grid_q1 = _grid("log10_q1", log10_q1, minimum=None)
+    grid_q2 = _grid("log10_q2", log10_q2, minimum=None)
+    grid_q4 = _grid("q4_values", q4_values, minimum=0.0, strict=False)
+    grid_r = _grid("r_values", r_values, minimum=0.0)
+    ch = _channels(sys, road_velocity_psd(roughness, speed))
+    zero = np.zeros((1, sys.n_states))
+    passive = _rms_from(ch, _covariance(sys.A - sys.B @ zero, ch.noise), zero)
+    keys = ("body_accel", "suspension_deflection", "dynamic_tire_load")
+    ranked = []
+    evaluated = 0
+    for lq1 in grid_q1:
+        for lq2 in grid_q2:
+            for q4 in grid_q4:
+                for r in grid_r:
+                    evaluated += 1
+                    q = (10.0**lq1, 10.0**lq2, 1.0, q4)
+                    try:  # lqr raises for a Riccati failure or an unstable loop
+                        K = _paper_gain(sys, q, r)
+                    except (np.linalg.LinAlgError, ValueError):
+                        continue
+                    rms = _rms_from(ch, _covariance(sys.A - sys.B @ K, ch.noise), K)
+                    if any(rms[k] > rms_bounds[k] for k in rms_bounds):
+                        continue
+                    score = float(np.mean([rms[k] / passive[k] for k in keys]))
+                    ranked.append((score, q, r, K, rms))
+    ranked.sort(key=lambda t: t[0])
+    for score, q, r, K, rms in ranked:
+        m = loop_margins(sys, K)
+        if (m.gain_margin_upper_db >= min_gain_margin_db
+                and -m.gain_margin_lower_db >= min_gain_margin_db
+                and m.phase_margin_deg >= min_phase_margin_deg
+                and m.delay_margin_s >= min_delay_margin_s):
+            weights = {"q1": q[0], "q2": q[1], "q3": q[2], "q4": q[3], "r": r}
+            return LQRWeightSearch(weights, K, score, rms, passive, m, evaluated, len(ranked))
+    raise InfeasibleDesignError(
+        f"no LQR weight on the grid meets the RMS bounds and the margins (GM >= "
+        f"{min_gain_margin_db} dB, PM >= {min_phase_margin_deg} deg, delay >= "
+        f"{min_delay_margin_s * 1e3:g} ms); {len(ranked)} of {evaluated} met the bounds; "
+        "relax a margin or widen the grid"
+    )
+
+

@@ -1,0 +1,117 @@
+"""Tests of synthesis/lqr_tuning.py: the paper-style LQR grid search and NSGA-II.
+
+References: python-control (LQR and margins), scipy's Riccati and Lyapunov
+solvers, the paper's 3-sigma bounds in closed form, and the H2 LMI optimum
+(no static gain beats it); never the module's own output.
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from synthesis_reference import GRAVITY_N, SPEED, lyap_rms, paper_QRN, scipy_lqr
+
+from suspension_ocp.exceptions import InfeasibleDesignError, SuspensionOCPError
+from suspension_ocp.synthesis.h2 import RMSBounds, h2_state_feedback
+from suspension_ocp.synthesis.lqr_tuning import nsga2_lqr_tuning, search_lqr_weights
+
+
+@pytest.fixture(scope="module")
+def sys(plant):
+    return plant.linearize()
+
+
+@pytest.fixture(scope="module")
+def search(sys):
+    return search_lqr_weights(sys, roughness="C", speed=SPEED)
+
+
+# ---------------------------------------------------------------- grid search
+
+
+def test_gain_is_the_lqr_of_the_reported_weights(sys, search):
+    w = search.weights
+    idx = [sys.output_index(n) for n in ("suspension_deflection", "tire_deflection",
+                                         "body_accel", "wheel_velocity")]
+    C, D = sys.C[idx], sys.D[idx]
+    rho = np.diag([w["q1"], w["q2"], w["q3"], w["q4"]])
+    Q, N, R = C.T @ rho @ C, C.T @ rho @ D, D.T @ rho @ D + w["r"]
+    K, _, _ = control.lqr(sys.A, sys.B, Q, R, N)
+    np.testing.assert_allclose(search.K, K, rtol=1e-6)
+    assert search.evaluated == 9 * 11 * 4 * 4  # the documented default grid
+
+
+def test_bounds_hold_by_an_independent_lyapunov_evaluation(sys, search):
+    acl = sys.A - sys.B @ search.K
+    e = sys.E[:, 1:2]
+    s0 = (2 * np.pi * 0.1) ** 2 * 256e-6 * SPEED  # one-sided PSD of dz_r, ISO 8608 class C
+    P = sla.solve_continuous_lyapunov(acl, -e @ e.T * s0 / 2)
+    i_defl = sys.output_index("suspension_deflection")
+    defl = np.sqrt(sys.C[i_defl] @ P @ sys.C[i_defl])
+    force = np.sqrt((search.K @ P @ search.K.T).item())
+    # the paper's 3-sigma bounds: 110 mm travel, 86 kN authority (closed form)
+    assert defl <= 0.110 / 3
+    assert force <= 86e3 / 3
+    assert lyap_rms(sys, search.K)["dynamic_tire_load"] <= (5580 + 460) * GRAVITY_N / 3
+    assert defl == pytest.approx(search.rms["suspension_deflection"], rel=1e-9)
+    # All three indicators improve on passive: the paper's goal.
+    for k in ("body_accel", "suspension_deflection", "dynamic_tire_load"):
+        assert search.rms[k] < search.passive_rms[k]
+
+
+def test_margins_meet_the_floor_by_python_control(sys, search):
+    loop = control.ss(sys.A, sys.B, search.K, 0)
+    gm, pm, *_ = control.stability_margins(loop)
+    assert pm >= 45.0
+    assert gm == np.inf or 20 * np.log10(gm) >= 6.0
+    # delay margin from the crossover: PM / w_c
+    omega = np.logspace(-2, 4, 20000)
+    mag = np.abs(control.frequency_response(loop, omega).frdata[0, 0])
+    wc = omega[np.argmin(np.abs(mag - 1.0))]
+    assert np.deg2rad(pm) / wc >= 5e-3 * 0.99  # 1 %: grid resolution of w_c
+
+
+def test_a_tighter_force_bound_is_met(sys, search):
+    # half the force the default pick uses: the search must return a gain within it
+    cap = 0.5 * search.rms["actuator_force"]
+    tight = search_lqr_weights(sys, roughness="C", speed=SPEED,
+                               bounds=RMSBounds.paper(actuator_force=cap),
+                               q4_values=(0.0, 1e2), r_values=(1e-8, 1e-7))
+    assert lyap_rms(sys, tight.K)["actuator_force"] <= cap * (1 + 1e-9)
+
+
+def test_impossible_margin_floor_raises(sys):
+    with pytest.raises(InfeasibleDesignError, match="relax a margin"):
+        search_lqr_weights(sys, min_delay_margin_s=10.0,
+                           log10_q1=(4,), log10_q2=(4,), q4_values=(0.0,), r_values=(1e-8,))
+
+
+def test_bad_grid_raises_naming_it(sys):
+    with pytest.raises(SuspensionOCPError, match=r"q4_values\[0\]"):
+        search_lqr_weights(sys, log10_q1=(4,), log10_q2=(4,), q4_values=(-1.0,))
+    with pytest.raises(SuspensionOCPError, match=r"r_values\[1\]"):
+        search_lqr_weights(sys, log10_q1=(4,), log10_q2=(4,), r_values=(1e-8, 0.0))
+    with pytest.raises(SuspensionOCPError, match="log10_q1"):
+        search_lqr_weights(sys, log10_q1=())
+
+
+# -------------------------------------------------------------------- NSGA-II
+
+
+def test_nsga2_tuning_is_consistent_and_bounded_by_the_lmi(sys):
+    pytest.importorskip("pymoo")
+    res = nsga2_lqr_tuning(sys, roughness="C", speed=SPEED, pop_size=12, n_gen=4, seed=3)
+    w = res.weights
+    K = scipy_lqr(sys, *paper_QRN(sys, [w["q1"], w["q2"], w["q3"], w["q4"]], w["r"]))
+    np.testing.assert_allclose(res.K, K, rtol=1e-8)
+    ref = lyap_rms(sys, K)
+    for name in ref:
+        assert res.rms[name] == pytest.approx(ref[name], rel=1e-9)
+    assert res.n_evaluations >= 12 * 4
+    if res.feasible:
+        # no static gain beats the LMI optimum (solver tolerance 1e-6)
+        lmi = h2_state_feedback(sys, roughness="C", speed=SPEED)
+        assert res.objective_rms >= lmi.rms["body_accel"] * (1 - 1e-6)
+        assert all(ref[n] <= b for n, b in res.bounds.items())
