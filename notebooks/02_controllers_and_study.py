@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -42,8 +44,10 @@ from suspension_ocp.params import VehicleParams
 from suspension_ocp.plotting import plot_pareto
 from suspension_ocp.studies.designs import build_design
 from suspension_ocp.studies.paper import StudySettings, run_paper_study
-from suspension_ocp.synthesis.margins import loop_margins, loop_transfer
-from suspension_ocp.synthesis.tuning import pareto_front, search_lqr_weights
+from suspension_ocp.synthesis.h2 import RMSBounds, pareto_front
+from suspension_ocp.synthesis.lqr_tuning import search_lqr_weights
+from suspension_ocp.synthesis.closed_loop import loop_transfer
+from suspension_ocp.synthesis.margins import loop_margins
 
 FAST = os.environ.get("SUSPENSION_OCP_FAST", "0") == "1"
 SPEED = 10.0  # m/s: the paper's 36 km/h
@@ -66,7 +70,8 @@ print(f"fast mode: {FAST}")
 # %%
 vehicle = VehicleParams.paper()
 linear = quarter_car(vehicle).linearize()
-search = search_lqr_weights(linear, roughness="C", speed=SPEED, vehicle=vehicle)
+bounds = RMSBounds.paper(vehicle)  # 3 sigma: travel, static wheel load, 86 kN
+search = search_lqr_weights(linear, roughness="C", speed=SPEED, bounds=bounds)
 K_lqr = search.K
 print(search.summary())
 print("K =", np.array2string(K_lqr.ravel(), precision=4), "(u = -K x, N per state unit)")
@@ -92,7 +97,8 @@ lqr_margins = loop_margins(linear, K_lqr)
 print(lqr_margins.summary())
 
 # %%
-A_l, B_l, C_l, D_l, _ = loop_transfer(linear, K_lqr)
+loop = loop_transfer(linear, K_lqr)  # a LinearSystem: L(s) = K (sI - A)^-1 B
+A_l, B_l, C_l, D_l = loop.A, loop.B, loop.C, loop.D
 w = np.logspace(0, 4, 800)
 L = np.array([(C_l @ np.linalg.solve(1j * wk * np.eye(A_l.shape[0]) - A_l, B_l) + D_l)[0, 0]
               for wk in w])
@@ -105,7 +111,7 @@ ax_m.legend(fontsize="small")
 ax_p.semilogx(w, np.degrees(np.angle(L)))
 ax_p.axhline(-180.0, color="0.4", lw=0.8)
 for ax in (ax_m, ax_p):
-    ax.axvline(lqr_margins.phase_crossover_frequency, color="C3", lw=0.8, ls=":")
+    ax.axvline(lqr_margins.gain_crossover_frequency, color="C3", lw=0.8, ls=":")
     ax.grid(True, which="both", alpha=0.3)
 ax_p.set_ylabel("phase of L [deg]")
 ax_p.set_xlabel("frequency [rad/s]")
@@ -140,14 +146,14 @@ for name, design in designs.items():
         print(f"    {note}")
 
 # %%
-design_margins = {name: loop_margins(d.margin_plant, d.margin_controller)
+design_margins = {name: loop_margins(d.margin_plant, d.margin_controller.linearize())
                   for name, d in designs.items()}
 pd.DataFrame(
     {name.upper(): {
         "closed loop stable": m.closed_loop_stable,
         "gain margin up [dB]": m.gain_margin_upper_db,
         "phase margin [deg]": m.phase_margin_deg,
-        "delay margin [ms]": m.delay_margin_s * 1e3,
+        "delay margin [ms]": m.delay_margin_ms,
         "sensitivity peak Ms": m.sensitivity_peak,
         "disk margin alpha": m.disk_margin,
     } for name, m in design_margins.items()}
@@ -172,7 +178,7 @@ pd.DataFrame(
 # LQR is held to the paper's weight structure and to the margins of 2.1.
 
 # %%
-front = pareto_front(linear, roughness="C", speed=SPEED, tire_load_bounds=10, vehicle=vehicle,
+front = pareto_front(linear, roughness="C", speed=SPEED, tire_load_bounds=10, bounds=bounds,
                      progress=False)
 ax = plot_pareto(front, markers={
     "passive": (search.passive_rms["body_accel"], search.passive_rms["dynamic_tire_load"]),

@@ -59,7 +59,7 @@ print(_json.dumps({
     "K": K_lqr.ravel().tolist(),
     "phase_margin_deg": lqr_margins.phase_margin_deg,
     "gain_margin_upper_db": lqr_margins.gain_margin_upper_db,
-    "delay_margin_s": lqr_margins.delay_margin_s,
+    "delay_margin_ms": lqr_margins.delay_margin_ms,
     "front_tire_load_bounds": front.tire_load_bounds.tolist(),
     "front_deflection_bounds": front.deflection_bounds.tolist(),
     "front_accel": front.rms_body_accel.tolist(),
@@ -249,7 +249,7 @@ def test_study_notebook_lqr_margins_match_python_control(executed):
     assert abs(probe["phase_margin_deg"] - np.min(np.abs(pm))) < 0.05
     # Delay margin: smallest PM_i / w_i with PM_i taken in [0, 2 pi).
     delay = min(np.radians(p % 360.0) / w for p, w in zip(pm, np.atleast_1d(wgc)))
-    assert math.isclose(probe["delay_margin_s"], delay, rel_tol=1e-3)
+    assert math.isclose(probe["delay_margin_ms"], 1e3 * delay, rel_tol=1e-3)
 
 
 def test_study_notebook_pareto_front_is_monotone(executed):
