@@ -19,9 +19,11 @@ The complete list of gaps is printed, per module, in the failure message.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import importlib
 import inspect
+import textwrap
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -141,15 +143,33 @@ def parameter_gaps(qualname: str, func: Callable, doc: str | None) -> list[str]:
     return gaps
 
 
+def _attribute_docstrings(cls: type) -> set[str]:
+    """Fields of ``cls`` followed by a string literal in the class body (PEP 257)."""
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    except (OSError, TypeError):
+        return set()
+    body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+    out = set()
+    for node, nxt in zip(body, body[1:]):
+        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
+                and isinstance(nxt.value.value, str) and nxt.value.value.strip()):
+            out.add(node.target.id)
+    return out
+
+
 def attribute_gaps(cls: type) -> list[str]:
     """Own dataclass fields missing from the class's ``Attributes`` section."""
     name = f"{cls.__module__}.{cls.__qualname__}"
     if name in EXEMPT:
         return []
     own = vars(cls).get("__annotations__", {})
-    # a dataclass's fields are its constructor's parameters: either section will do
+    # a dataclass's fields are its constructor's parameters: either section will do,
+    # as will an attribute docstring (a string right after the field, read by Sphinx)
     doc = inspect.getdoc(cls)
-    documented = _documented(doc, "Attributes") | _documented(doc, "Parameters")
+    documented = (_documented(doc, "Attributes") | _documented(doc, "Parameters")
+                  | _attribute_docstrings(cls))
     short = name.removeprefix(PACKAGE + ".")
     return [
         f"{short}: field {f.name!r} is not in the Attributes section"
