@@ -36,7 +36,7 @@ LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
     (0, ("exceptions", "version")),
     (1, ("validation", "labels")),
     (2, ("metrics", "plotting", "progress")),
-    (3, ("params", "road")),
+    (3, ("params", "road.*")),
     (4, ("models.*",)),
     (5, ("synthesis.*",)),
     (6, ("control.*",)),
@@ -59,7 +59,7 @@ KNOWN_OFFENDERS: frozenset[tuple[str, str]] = frozenset(
 
 MAX_LINES = 800
 # Files over MAX_LINES being split by other engineers: remove each as it lands.
-KNOWN_LONG_FILES = frozenset({"road.py"})
+KNOWN_LONG_FILES: frozenset[str] = frozenset()
 
 
 def _module_name(path: Path) -> str:
@@ -360,7 +360,7 @@ def _is_module_or_init(name: str) -> bool:
         ("sim/x.py", "from .. import __version__\n", ("__init__", "__version__")),
         ("synthesis/x.py", "from .margins import _private\n", ("synthesis.margins", "_private")),
         ("cli.py", "import importlib\nimportlib.import_module('suspension_ocp.road')\n",
-         ("road", None)),
+         ("road.__init__", None)),
     ],
 )
 def test_the_checker_resolves_imports(tmp_path, monkeypatch, where, source, expected):
@@ -385,7 +385,8 @@ def test_the_layer_table_orders_the_known_cases():
     assert layer_of("models.hydraulic.chamber") == layer_of("models.coupled")
     assert layer_of("brand_new_module") is None
     assert folder_of("models.hydraulic.chamber") == folder_of("models.plant") == "models"
-    assert folder_of("params") == folder_of("road") == ""
+    assert folder_of("params") == folder_of("metrics") == ""
+    assert folder_of("road.profile") == folder_of("road.iso8608") == "road"
 
 
 def test_the_rules_flag_known_cases_and_pass_legal_ones():
@@ -398,5 +399,5 @@ def test_the_rules_flag_known_cases_and_pass_legal_ones():
     assert "__all__" in rule("cli", "studies.paper", "INDICATORS")[0]
     assert "not in the layer table" in rule("cli", "brand_new", None)[0]
     assert rule("models.plant", "labels", "strip_unit") is None
-    assert rule("params", "road", "RoadProfile") is None  # same layer, same folder
+    assert rule("road.iso8608", "road.profile", "RoadProfile") is None  # same layer and folder
     assert rule("control.fpl", "control.base", "Controller") is None

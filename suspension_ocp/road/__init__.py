@@ -1,0 +1,130 @@
+"""Road profiles as the vehicle sees them in time: ISO 8608 random, bump, measured, flat.
+
+The paper (section 2.2) excites the quarter car with two roads:
+
+* a random road of ISO 8608 class C, whose one-sided spatial displacement PSD
+  is (8) ``G_q(n) = G_q(n0) (n / n0)^-w`` with ``n0 = 0.1 1/m``, ``w = 2``,
+  generated in time by the filtered white noise (9) (:mod:`.iso8608`, where
+  the reading of (9) is explained);
+* a cosine bump (10) of height ``h = 0.11 m`` and length ``l = 0.6 m``, met at
+  ``v = 10 m/s`` (:func:`bump_road`).
+
+This package builds both, plus roads measured as a CSV of distance and height
+(:mod:`.measured`) and a level road (:func:`flat_road`), and returns them as a
+:class:`RoadProfile` (:mod:`.profile`): the road height ``z_r`` (m) on a uniform
+time grid starting at 0 for a vehicle driving at constant speed.
+:func:`road_from_name` builds one from the CLI's names.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..exceptions import RoadError
+from .iso8608 import (
+    GENERATOR_METHODS,
+    ISO8608_BAND,
+    ISO8608_CLASSES,
+    ISO8608_N0,
+    iso8608_psd,
+    iso8608_road,
+    road_roughness,
+)
+from .measured import measured_road
+from .profile import RoadProfile, bump_road, flat_road
+
+__all__ = [
+    "ISO8608_CLASSES",
+    "ISO8608_N0",
+    "ISO8608_BAND",
+    "GENERATOR_METHODS",
+    "ROAD_NAMES",
+    "RoadProfile",
+    "road_roughness",
+    "iso8608_psd",
+    "iso8608_road",
+    "bump_road",
+    "flat_road",
+    "measured_road",
+    "road_from_name",
+]
+
+ROAD_NAMES: tuple[str, ...] = tuple(f"iso-{c.lower()}" for c in ISO8608_CLASSES) + (
+    "bump",
+    "file",
+)
+"""Names accepted by :func:`road_from_name` (``"file"`` also as ``"file:<path>"``)."""
+
+
+# ----------------------------------------------------------------------------- by name
+def road_from_name(
+    name: str,
+    *,
+    speed: float,
+    duration: float,
+    dt: float,
+    rng: np.random.Generator | None = None,
+    seed: int | None = None,
+    road_file: str | os.PathLike[str] | None = None,
+    method: str = "filtered-noise",
+) -> RoadProfile:
+    """Build a road from its name (the CLI's ``--road``).
+
+    Parameters
+    ----------
+    name : str
+        ``"iso-a"`` .. ``"iso-h"`` (:func:`iso8608_road`), ``"bump"`` (the
+        paper's 0.11 m x 0.6 m bump at 1 s, :func:`bump_road`), ``"file"`` with
+        ``road_file``, or ``"file:<path>"`` (:func:`measured_road`).
+    speed : float
+        Vehicle speed (m/s), > 0.
+    duration : float
+        Road duration (s), > 0.
+    dt : float
+        Sample step (s), > 0.
+    rng, seed : optional
+        Randomness of the ISO roads (exactly one of them); ignored by
+        ``"bump"`` and ``"file"``.
+    road_file : str or os.PathLike, optional
+        CSV of a measured road; only with ``name="file"``.
+    method : {"filtered-noise", "spectral"}
+        Generator of the ISO roads.
+
+    Returns
+    -------
+    RoadProfile
+
+    Raises
+    ------
+    RoadError
+        For an unknown name (the message lists the valid ones), a missing or
+        superfluous ``road_file``, or any error of the generator called.
+    """
+    valid = ", ".join(ROAD_NAMES) + ", file:<path>"
+    if not isinstance(name, str):
+        raise RoadError(f"name must be one of {valid}; got {name!r}")
+    key = name.strip()
+    low = key.lower()
+    if low.startswith("file:"):
+        if road_file is not None:
+            raise RoadError(
+                f"name {name!r} already holds the file; pass road_file=None or name='file'"
+            )
+        return measured_road(key[5:], speed=speed, dt=dt, duration=duration)
+    if low == "file":
+        if road_file is None:
+            raise RoadError("road_file must be given with name='file'; pass the CSV path")
+        return measured_road(road_file, speed=speed, dt=dt, duration=duration)
+    if road_file is not None:
+        raise RoadError(
+            f"road_file is only used with name='file'; got name={name!r} and "
+            f"road_file={str(road_file)!r}"
+        )
+    if low == "bump":
+        return bump_road(onset=1.0, speed=speed, duration=duration, dt=dt)
+    if low in ROAD_NAMES:
+        return iso8608_road(low, speed=speed, duration=duration, dt=dt, rng=rng, seed=seed,
+                            method=method)
+    raise RoadError(f"name must be one of {valid}; got {name!r}")
