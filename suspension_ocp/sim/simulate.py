@@ -59,6 +59,17 @@ def rk4_step(plant: Plant, dt: float) -> ca.Function:
     """One classical RK4 step of ``plant`` over ``dt`` with a linear road segment.
 
     ``(x, u, z) -> x_next`` where ``z = [z_r at step start, dz_r over the step]``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant whose ``dynamics`` Function is integrated.
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    casadi.Function
     """
     x = ca.SX.sym("x", plant.n_states)
     u = ca.SX.sym("u", plant.n_inputs)
@@ -92,6 +103,23 @@ def closed_loop_step(
     (n, n_sub): outputs and states at each plant step start. With
     ``compile=True`` the Function is generated as C and compiled by the
     system's C compiler (CasADi JIT, :data:`JIT_OPTIONS`).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller : Controller
+        Built for ``plant``.
+    dt : float
+        Plant step (s).
+    n_sub : int
+        Plant steps per controller period.
+    compile : bool
+        Compile the Function to C.
+
+    Returns
+    -------
+    casadi.Function
     """
     args = _period_graph(plant, controller, rk4_step(plant, dt), n_sub)
     if not compile:
@@ -156,6 +184,25 @@ def rollout_function(
     every input. Building it costs time linear in ``n_periods`` (about 40 us
     each), so :func:`simulate` evaluates a block of :data:`BLOCK_PERIODS`
     periods repeatedly instead of one graph of the whole run.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller : Controller
+        Built for ``plant``.
+    dt : float
+        Plant step (s).
+    n_sub : int
+        Plant steps per controller period.
+    n_periods : int
+        Controller periods of the roll-out.
+    compile : bool
+        Compile the period step to C.
+
+    Returns
+    -------
+    casadi.Function
     """
     step = closed_loop_step(plant, controller, dt, n_sub, compile=compile)
     return step.mapaccum("rollout", n_periods, [0, 1, 2], [0, 1, 2])
