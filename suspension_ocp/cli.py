@@ -82,7 +82,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
               f"{settings['duration']:g} s, seed {args.seed}")
         for key, value in result.metrics.items():
             unit = METRIC_UNITS.get(key, "")
-            text = str(value) if isinstance(value, bool) else f"{value:.6g}"
+            text = f"{value:.6g}" if isinstance(value, float) else str(value)
             print(f"  {key:<30} {text:>14} {unit}")
     return 0
 

@@ -35,6 +35,12 @@ METRIC_UNITS: dict[str, str] = {
     "min_actuator_force": "N",
     "actuator_saturation_fraction": "-",
     "actuator_saturation_time": "s",
+    # ISO 2631-1 comfort of the body acceleration (Wk), see suspension_ocp.comfort
+    "rms_weighted_body_accel": "m/s^2",
+    "vdv_body_accel": "m/s^1.75",
+    "mtvv_body_accel": "m/s^2",
+    "crest_factor_body_accel": "-",
+    "comfort_note": "text",
 }
 """Unit of every metric key, for tables and JSON consumers."""
 

@@ -201,7 +201,11 @@ def test_compute_metrics_over_a_window_is_numpy_on_the_sliced_signals(clipped_ru
         "actuator_saturation_fraction": np.mean(at_limit),
         "actuator_saturation_time": np.sum(at_limit) * 1e-3,
     }
-    assert set(got) == set(want)
+    # 0.6 s is shorter than the 1 s running RMS: no ISO 2631-1 values, a note why
+    comfort_keys = {"rms_weighted_body_accel", "vdv_body_accel", "mtvv_body_accel",
+                    "crest_factor_body_accel"}
+    assert set(got) == set(want) | comfort_keys | {"comfort_note"}
+    assert all(got[k] is None for k in comfort_keys) and "1 s" in got["comfort_note"]
     for key, value in want.items():
         # Same sums in another order: 1e-12 relative.
         assert got[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..comfort import body_comfort_metrics
 from ..exceptions import SimulationError
 from ..labels import is_saturation_flag, plain_labels, strip_unit
 from ..metrics import suspension_metrics
@@ -126,6 +127,13 @@ class SimulationResult:
         without ``saturated [-]`` flags never saturates: its saturation
         fraction and time are 0.
 
+        The ISO 2631-1 comfort keys (``rms_weighted_body_accel``,
+        ``vdv_body_accel``, ``mtvv_body_accel``, ``crest_factor_body_accel``,
+        ``comfort_note``) come from
+        :func:`~suspension_ocp.comfort.body_comfort_metrics`: Wk weighting over
+        the whole run, evaluated on the window. A window shorter than 1 s or a
+        step coarser than 3 ms gives ``None`` values and a note saying why.
+
         Parameters
         ----------
         window : (float, float), optional
@@ -135,7 +143,8 @@ class SimulationResult:
         Returns
         -------
         dict
-            See :func:`suspension_ocp.metrics.suspension_metrics`.
+            See :func:`suspension_ocp.metrics.suspension_metrics` and
+            :func:`suspension_ocp.comfort.body_comfort_metrics`.
 
         Raises
         ------
@@ -153,8 +162,9 @@ class SimulationResult:
         mask = slice(None) if window is None else self._window_mask(window)
         m = self.metadata
         sat = self._saturation()
+        accel = self.signal("body_accel")
         return suspension_metrics(
-            body_accel=self.signal("body_accel")[mask],
+            body_accel=accel[mask],
             suspension_deflection=self.signal("suspension_deflection")[mask],
             dynamic_tire_load=self.signal("dynamic_tire_load")[mask],
             travel_limit=m["travel_limit_m"],
@@ -162,7 +172,7 @@ class SimulationResult:
             actuator_force=self.actuator_force()[mask],
             saturated=np.zeros(self.time.size)[mask] if sat is None else sat[mask],
             dt=m["dt_s"],
-        )
+        ) | body_comfort_metrics(accel, m["dt_s"], select=mask)
 
     def _window_mask(self, window: Any) -> np.ndarray:
         """Boolean mask of the samples ``t_start <= t < t_end`` of ``window``."""
