@@ -25,6 +25,7 @@ from .control.state_feedback import lqg, state_feedback
 from .exceptions import (
     ControllerError,
     InfeasibleDesignError,
+    OutputError,
     ParameterError,
     RoadError,
     SimulationError,
@@ -114,4 +115,5 @@ __all__ = [
     "SimulationError",
     "SynthesisError",
     "InfeasibleDesignError",
+    "OutputError",
 ]

@@ -15,6 +15,7 @@ __all__ = [
     "SimulationError",
     "SynthesisError",
     "InfeasibleDesignError",
+    "OutputError",
 ]
 
 
@@ -44,3 +45,7 @@ class SynthesisError(SuspensionOCPError):
 
 class InfeasibleDesignError(SynthesisError):
     """The requested design bounds cannot be met; the message gives the best value."""
+
+
+class OutputError(SuspensionOCPError):
+    """An output path cannot be written, or a result folder may not be replaced."""

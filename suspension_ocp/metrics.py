@@ -35,6 +35,9 @@ METRIC_UNITS: dict[str, str] = {
     "min_actuator_force": "N",
     "actuator_saturation_fraction": "-",
     "actuator_saturation_time": "s",
+    "bump_stop_engaged_fraction": "-",
+    "peak_bump_stop_force": "N",
+    "peak_end_stop_force": "N",
 }
 """Unit of every metric key, for tables and JSON consumers."""
 
@@ -102,6 +105,8 @@ def suspension_metrics(
     actuator_force: Any | None = None,
     saturated: Any | None = None,
     dt: float | None = None,
+    bump_stop_force: Any | None = None,
+    end_stop_force: Any | None = None,
 ) -> dict[str, float | bool]:
     """The paper's indicators and the limit checks, from uniformly sampled series.
 
@@ -123,11 +128,18 @@ def suspension_metrics(
         0/1 flags of actuator saturation per sample.
     dt : float, optional
         Sample step (s); with ``saturated`` it gives ``actuator_saturation_time``.
+    bump_stop_force : array_like, optional
+        Force of the bump stops (N) for ``peak_bump_stop_force``.
+    end_stop_force : array_like, optional
+        Contact force of a cylinder's end caps (N) for ``peak_end_stop_force``.
 
     Returns
     -------
     dict
-        Keys of :data:`METRIC_UNITS` (the actuator keys only when given).
+        Keys of :data:`METRIC_UNITS` (the actuator and stop-force keys only when
+        given). ``bump_stop_engaged_fraction`` is the fraction of samples with
+        ``|deflection| > travel_limit``, where the bump stops (whose clearance is
+        the travel limit) are engaged.
     """
     acc = _series("body_accel", body_accel)
     defl = _series("suspension_deflection", suspension_deflection)
@@ -147,6 +159,7 @@ def suspension_metrics(
         "travel_ok": bool(max_travel <= travel_limit),
         # >=: a unilateral tire in the air has F_dl equal to the static load exactly.
         "tire_lift_off_fraction": float(np.mean(fdl >= static_wheel_load)),
+        "bump_stop_engaged_fraction": float(np.mean(np.abs(defl) > travel_limit)),
     }
     if actuator_force is not None:
         f = _series("actuator_force", actuator_force)
@@ -157,6 +170,10 @@ def suspension_metrics(
         out["actuator_saturation_fraction"] = float(np.mean(flags))
         if dt is not None:
             out["actuator_saturation_time"] = float(np.sum(flags) * dt)
+    if bump_stop_force is not None:
+        out["peak_bump_stop_force"] = peak(_series("bump_stop_force", bump_stop_force))
+    if end_stop_force is not None:
+        out["peak_end_stop_force"] = peak(_series("end_stop_force", end_stop_force))
     return out
 
 

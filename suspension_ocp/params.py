@@ -17,6 +17,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, ClassVar, Self
 
+import numpy as np
 import tomli_w
 
 from .exceptions import ParameterError
@@ -58,6 +59,7 @@ def quantity(
     minimum: float | None = 0.0,
     strict: bool = True,
     maximum: float | None = None,
+    default: float | None = None,
 ) -> Any:
     """Declare a physical dataclass field with its unit, source and valid range.
 
@@ -72,8 +74,13 @@ def quantity(
         Bounds of the valid range; ``None`` means unbounded.
     strict : bool
         If True the minimum is excluded (``> minimum``), else included.
+    default : float or None
+        Default value of a field added after the paper's (so that constructions
+        naming only the paper's fields keep working); None: required.
     """
+    extra = {} if default is None else {"default": default}
     return dataclasses.field(
+        **extra,
         metadata={
             "unit": unit,
             "source": source,
@@ -109,9 +116,13 @@ class ParamsBase:
             if "unit" not in meta:
                 continue
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            # numpy scalars are numbers too (np.int64 from an array, np.float64 from a sum).
+            if isinstance(value, (bool, np.bool_)) or not isinstance(
+                value, (int, float, np.integer, np.floating)
+            ):
                 raise ParameterError(
-                    f"{f.name} must be a number in {meta['unit']}; got {value!r}"
+                    f"{f.name} must be a number in {meta['unit']}; got "
+                    f"{type(value).__name__} {value!r}"
                 )
             value = float(value)
             object.__setattr__(self, f.name, value)
@@ -329,7 +340,24 @@ class VehicleParams(ParamsBase):
     tire_damping : float
         c_t, tire vertical damping (N s/m), >= 0.
     travel_limit : float
-        Allowed suspension travel either way from static equilibrium (m).
+        Allowed suspension travel either way from static equilibrium (m); the
+        clearance of the bump stops.
+    bump_stop_stiffness : float
+        k_b, stiffness of each elastic bump stop once fully engaged (N/m); the
+        stops sit at +/- ``travel_limit`` (jounce bumper and rebound stop, the
+        same law, :mod:`suspension_ocp.models.stops`).
+    bump_stop_damping : float
+        c_b, damping of each bump stop at full engagement (N s/m), >= 0.
+    bump_stop_engagement : float
+        delta_e, compression over which a stop's stiffness rises from 0 to k_b
+        (m): the progressive engagement of the bumper.
+
+    Notes
+    -----
+    The bump-stop defaults are sized for the paper's vehicle; scale them with
+    another vehicle (a stop of about 6 k_s with a damping ratio near 0.1 keeps
+    the same character), since the stop's mode must also be resolved by the
+    integration step.
     """
 
     toml_table: ClassVar[str] = "vehicle"
@@ -341,10 +369,31 @@ class VehicleParams(ParamsBase):
     tire_stiffness: float = quantity("N/m", _T4 + ": k_t = 1.96e6 (printed kN/m)")
     tire_damping: float = quantity("N s/m", _T4 + ": c_t = 7.0e3", strict=False)
     travel_limit: float = quantity("m", "paper, section 3.2 assumption (2): +/-110 mm")
+    bump_stop_stiffness: float = quantity(
+        "N/m",
+        "documented default, 3.5e7 = 6 k_s: a polyurethane bumper several times stiffer than "
+        "the spring it backs up, sized to stop the body-wheel approach of the paper's bump "
+        "(3.56 m/s on the reduced mass 425 kg: 2.69 kJ) within the 15 mm between the travel "
+        "limit and the cylinder's end cap (it stores 2.76 kJ at 15 mm)",
+        default=3.5e7,
+    )
+    bump_stop_damping: float = quantity(
+        "N s/m",
+        "documented default, 2.5e4: damping ratio 0.10 of the stop mode (425 kg on 3.5e7 N/m; "
+        "restitution about 0.73), a polyurethane bumper's loss factor of 0.1-0.3",
+        strict=False,
+        default=2.5e4,
+    )
+    bump_stop_engagement: float = quantity(
+        "m",
+        "documented default, 5 mm: the stiffness builds up over the first third of the 15 mm "
+        "cushion, as a bumper's contact area grows when it is compressed",
+        default=5e-3,
+    )
 
     @classmethod
     def paper(cls) -> VehicleParams:
-        """The paper's vehicle (Table 4) and travel limit (+/-110 mm)."""
+        """The paper's vehicle (Table 4), travel limit (+/-110 mm) and the default bump stops."""
         return cls(
             sprung_mass=5580.0,
             unsprung_mass=460.0,
@@ -353,6 +402,9 @@ class VehicleParams(ParamsBase):
             tire_stiffness=1.96e6,
             tire_damping=7.0e3,
             travel_limit=0.110,
+            bump_stop_stiffness=3.5e7,
+            bump_stop_damping=2.5e4,
+            bump_stop_engagement=5e-3,
         )
 
     @classmethod

@@ -111,8 +111,9 @@ def test_fpl_demand_is_the_clipped_sum_of_its_blocks_evaluated_alone(vehicle):
     # measurements of road-like size; the ones the LQG reads grow from sample to
     # sample until the sum passes the force authority, while F_dl and z_s stay
     # small enough to keep the position loop linear (but for the last sample)
-    scale = np.array([1.0, 1e-3, 1e-3, 1e3, 0.1, 0.1, 1e-3, 1e-2, 1e4])
-    grows = np.array([1, 1, 1, 0, 1, 1, 0, 1, 1])
+    # (the last output, the bump-stop force, is read by no block)
+    scale = np.array([1.0, 1e-3, 1e-3, 1e3, 0.1, 0.1, 1e-3, 1e-2, 1e4, 1e3])
+    grows = np.array([1, 1, 1, 0, 1, 1, 0, 1, 1, 0])
     clipped = pid_limited = 0
     for k in range(12):
         y = rng.standard_normal(len(plant.output_names)) * scale * (1 + 4 * k * grows)

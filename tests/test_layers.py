@@ -34,7 +34,7 @@ ROOT = Path(importlib.util.find_spec(PACKAGE).origin).resolve().parent
 # for folders ("models.*" is every module below models/, nested ones included).
 LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
     (0, ("exceptions", "version")),
-    (1, ("validation", "labels")),
+    (1, ("validation", "labels", "outputs")),
     (2, ("metrics", "plotting", "progress")),
     (3, ("params", "road.*")),
     (4, ("models.*",)),

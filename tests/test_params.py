@@ -239,4 +239,5 @@ def test_describe_gives_each_field_its_value_unit_and_source(vehicle):
         # printed with 6 significant digits
         assert float(value) == pytest.approx(getattr(vehicle, f.name), rel=5e-6)
         assert " ".join(rest).startswith(f.metadata["unit"])
-        assert "Table 4" in line or "section 3.2" in line
+        # the paper's values, or a documented default with its reason (the bump stops)
+        assert "Table 4" in line or "section 3.2" in line or "documented default" in line

@@ -200,6 +200,9 @@ def test_compute_metrics_over_a_window_is_numpy_on_the_sliced_signals(clipped_ru
         "min_actuator_force": np.min(force),
         "actuator_saturation_fraction": np.mean(at_limit),
         "actuator_saturation_time": np.sum(at_limit) * 1e-3,
+        # the bump stops engage beyond the travel limit (their clearance)
+        "bump_stop_engaged_fraction": np.mean(np.abs(defl) > travel),
+        "peak_bump_stop_force": np.max(np.abs(res.signal("bump_stop_force")[win])),
     }
     assert set(got) == set(want)
     for key, value in want.items():

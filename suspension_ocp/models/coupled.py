@@ -82,10 +82,13 @@ HYDRAULIC_OUTPUTS = QUARTER_CAR_OUTPUTS + (
     "spool_position [m]",
     "piston_velocity [m/s]",
     "check_valve_flow [m^3/s]",
+    "end_stop_force [N]",
 )
 """Outputs: QUARTER_CAR_OUTPUTS first (``actuator_force`` is the increment F on the
-masses), then A1 p_1 - A2 p_2, p_L, p_1, p_2, x_v, v_p and the total relief plus
-make-up flow (nonzero only when a chamber leaves [p_o, p_s])."""
+masses, ``bump_stop_force`` the vehicle's bump stops), then A1 p_1 - A2 p_2, p_L, p_1,
+p_2, x_v, v_p, the total relief plus make-up flow (nonzero only when a chamber
+leaves [p_o, p_s]) and the end caps' contact force F_e (nonzero only beyond the
+stroke, and part of ``actuator_force``)."""
 
 
 def hydraulic_quarter_car(
@@ -136,6 +139,7 @@ def hydraulic_quarter_car(
         x[4],
         v_p,
         check_flow,
+        hyd.end_stop_force,
     )
     x_eq = np.zeros(len(HYDRAULIC_STATES))
     x_eq[4:] = (op.spool_position, op.chamber_pressure_1, op.chamber_pressure_2)
@@ -160,6 +164,8 @@ def hydraulic_quarter_car(
             "flow, laminar orifice core, relief/make-up check valves: none in the paper",
             "m_t is part of Table 4's m_u (not added); parameters the paper omits are "
             "documented defaults of ActuatorParams",
+            "bump stops at +/- travel_limit (VehicleParams.bump_stop_*) and elastic end caps "
+            "at +/- stroke/2 (ActuatorParams.end_stop_*): zero inside, none in the paper",
         ),
     )
 

@@ -5,6 +5,14 @@ State (3): ``x = [z_s - z_u, z_u - z_r, dz_s, dz_u]``; input: the actuator force
 wheel, equation (2)); disturbance ``w = [z_r, dz_r]``. All coordinates are
 deviations from static equilibrium, so gravity does not appear.
 
+Bump stops: at ``|z_s - z_u| = travel_limit`` an elastic stop engages either way
+(:func:`bump_stop_force`, the progressive law of
+:mod:`suspension_ocp.models.stops` with ``VehicleParams.bump_stop_*``). It is
+exactly zero within the travel limit, so the paper's linear model, its
+Jacobians at equilibrium and every run that stays within the limit are
+unchanged; beyond it the travel is bounded by the stop's compression instead of
+running away. Its force is the output ``bump_stop_force [N]``.
+
 The state matrices are derived from the equations of motion by CasADi
 Jacobians, tire damping ``c_t`` included. The matrices printed in the paper
 after (4)-(6) differ: they drop ``c_t`` everywhere, drop ``c_s`` from
@@ -21,6 +29,7 @@ import numpy as np
 from ..exceptions import ParameterError
 from ..params import VehicleParams
 from .plant import Plant
+from .stops import two_sided_stop_force
 
 __all__ = [
     "TIRE_MODELS",
@@ -29,6 +38,7 @@ __all__ = [
     "quarter_car",
     "quarter_car_expressions",
     "check_tire",
+    "bump_stop_force",
     "suspension_forces",
     "paper_printed_matrices",
 ]
@@ -56,8 +66,11 @@ QUARTER_CAR_OUTPUTS = (
     "body_displacement [m]",
     "wheel_displacement [m]",
     "actuator_force [N]",
+    "bump_stop_force [N]",
 )
-"""Outputs of every quarter-car-based plant, in this order, first."""
+"""Outputs of every quarter-car-based plant, in this order, first. ``bump_stop_force``
+is the force of the bump stops on the body (positive pushes the body up and the
+wheel down, the actuator's convention; zero within the travel limit)."""
 
 
 def check_tire(tire: str) -> str:
@@ -83,13 +96,44 @@ def check_tire(tire: str) -> str:
     return tire
 
 
+def bump_stop_force(vehicle: VehicleParams, deflection, velocity):
+    """Force of the bump stops at ``+/- travel_limit`` on the body (N).
+
+    The jounce bumper (``z_s - z_u < -travel_limit``) pushes the body up and the
+    wheel down (positive, the actuator's sign convention); the rebound stop
+    (``z_s - z_u > travel_limit``) pulls them together (negative). Each follows
+    :func:`~suspension_ocp.models.stops.stop_force` with k_b, c_b and delta_e of
+    ``vehicle``; the force is exactly 0 within the travel limit.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        ``travel_limit`` (the clearance), ``bump_stop_stiffness``,
+        ``bump_stop_damping`` and ``bump_stop_engagement``.
+    deflection : casadi.SX or MX or float
+        z_s - z_u (m), extension positive.
+    velocity : casadi.SX or MX or float
+        dz_s - dz_u (m/s).
+
+    Returns
+    -------
+    expression
+        The stop force (N).
+    """
+    v = vehicle
+    return two_sided_stop_force(
+        deflection, velocity, clearance=v.travel_limit, stiffness=v.bump_stop_stiffness,
+        damping=v.bump_stop_damping, engagement=v.bump_stop_engagement,
+    )
+
+
 def suspension_forces(vehicle: VehicleParams, x, w, *, tire: str = "linear"):
     """Suspension and tire forces of (2) and (7) for state ``x`` and road ``w``.
 
     Parameters
     ----------
     vehicle : VehicleParams
-        Stiffnesses and dampings k_s, c_s, k_t, c_t (Table 4).
+        Stiffnesses and dampings k_s, c_s, k_t, c_t (Table 4) and the bump stops.
     x : casadi.SX or MX or sequence
         State (3), ``[z_s - z_u (m), z_u - z_r (m), dz_s (m/s), dz_u (m/s)]``.
     w : casadi.SX or MX or sequence
@@ -100,8 +144,9 @@ def suspension_forces(vehicle: VehicleParams, x, w, *, tire: str = "linear"):
     Returns
     -------
     f_susp : expression
-        ``k_s (z_s - z_u) + c_s (dz_s - dz_u)`` (N), positive in extension,
-        when it pulls the body down and the wheel up.
+        ``k_s (z_s - z_u) + c_s (dz_s - dz_u) - F_b`` (N), positive in extension,
+        when it pulls the body down and the wheel up; ``F_b`` is
+        :func:`bump_stop_force` (0 within the travel limit).
     f_dl : expression
         Wheel dynamic load (7): ``k_t (z_u - z_r) + c_t (dz_u - dz_r)`` (N),
         positive when the tire extends (the contact force drops). With
@@ -110,6 +155,7 @@ def suspension_forces(vehicle: VehicleParams, x, w, *, tire: str = "linear"):
     """
     v = vehicle
     f_susp = v.suspension_stiffness * x[0] + v.suspension_damping * (x[2] - x[3])
+    f_susp = f_susp - bump_stop_force(v, x[0], x[2] - x[3])
     f_dl = v.tire_stiffness * x[1] + v.tire_damping * (x[3] - w[1])
     if check_tire(tire) == "unilateral":
         f_dl = ca.fmin(f_dl, v.static_wheel_load)
@@ -154,7 +200,8 @@ def quarter_car_expressions(vehicle: VehicleParams, x, force, w, *, tire: str = 
     xdot = ca.vertcat(x[2] - x[3], x[3] - w[1], ddz_s, ddz_u)
     z_u = x[1] + w[0]
     z_s = x[0] + z_u
-    y = [ddz_s, x[0], x[1], f_dl, x[3], x[2], z_s, z_u, force]
+    y = [ddz_s, x[0], x[1], f_dl, x[3], x[2], z_s, z_u, force,
+         bump_stop_force(vehicle, x[0], x[2] - x[3])]
     return xdot, y
 
 
@@ -193,6 +240,8 @@ def quarter_car(vehicle: VehicleParams | None = None, *, tire: str = "linear") -
             "state matrices derived from equations (1)-(2) with tire damping c_t; "
             "the paper's printed A_ps/A_as omit c_t (and c_s in A_as) and print +k_t/m_u",
             f"tire model: {tire}",
+            "bump stops at +/- travel_limit (VehicleParams.bump_stop_*): zero inside the "
+            "travel limit, not in the paper",
         ),
     )
 

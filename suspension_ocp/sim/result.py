@@ -124,7 +124,9 @@ class SimulationResult:
         load and step come from :attr:`metadata` (``travel_limit_m``,
         ``static_wheel_load_N``, ``dt_s``, written by ``simulate``). A controller
         without ``saturated [-]`` flags never saturates: its saturation
-        fraction and time are 0.
+        fraction and time are 0. The peak bump-stop and end-stop forces are
+        given when the plant has those outputs (results saved before the stops
+        were modelled have not).
 
         Parameters
         ----------
@@ -153,6 +155,8 @@ class SimulationResult:
         mask = slice(None) if window is None else self._window_mask(window)
         m = self.metadata
         sat = self._saturation()
+        stops = {k: self.signal(k)[mask] if self.has_signal(k) else None
+                 for k in ("bump_stop_force", "end_stop_force")}
         return suspension_metrics(
             body_accel=self.signal("body_accel")[mask],
             suspension_deflection=self.signal("suspension_deflection")[mask],
@@ -162,6 +166,7 @@ class SimulationResult:
             actuator_force=self.actuator_force()[mask],
             saturated=np.zeros(self.time.size)[mask] if sat is None else sat[mask],
             dt=m["dt_s"],
+            **stops,
         )
 
     def _window_mask(self, window: Any) -> np.ndarray:

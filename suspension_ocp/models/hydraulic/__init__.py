@@ -14,7 +14,7 @@ One topic per module:
     documented defaults, each with its unit and source).
 :mod:`~suspension_ocp.models.hydraulic.smoothing`
     The C2 blends that keep every Jacobian defined: :func:`smooth_ramp`,
-    :func:`smooth_clip`, :func:`signed_sqrt`.
+    :func:`smooth_ramp_slope`, :func:`smooth_clip`, :func:`signed_sqrt`.
 :mod:`~suspension_ocp.models.hydraulic.chamber`
     The two-chamber model the plant integrates, orifice flows (11)-(12),
     continuity (17)-(18), check valves and force (:func:`hydraulic_expressions`,
@@ -56,13 +56,14 @@ from .reduced import (
     reduced_load_pressure_rate,
 )
 from .sizing import bump_deflection_velocity, size_port_area_gradient
-from .smoothing import signed_sqrt, smooth_clip, smooth_ramp
+from .smoothing import signed_sqrt, smooth_clip, smooth_ramp, smooth_ramp_slope
 
 __all__ = [
     "ActuatorParams",
     "HydraulicExpressions",
     "OperatingPoint",
     "smooth_ramp",
+    "smooth_ramp_slope",
     "smooth_clip",
     "signed_sqrt",
     "hydraulic_expressions",

@@ -40,10 +40,22 @@ the plant integrates (:func:`hydraulic_expressions`):
   pressures stay in ``[p_o - m, p_s + m]`` with ``m = 2 delta + v/g``
   (:func:`check_valve_margin`); with the defaults ``m`` is about 1.4 MPa at the
   bump's 3.56 m/s.
-* Force on body and wheel: ``F = A1 p_1 - A2 p_2 - B_p v_p - F_0``. The
+* Stroke ends. The chamber volumes are floored smoothly at the dead volumes
+  left at the ends (``ActuatorParams.chamber_end_volumes()``, the manifold and
+  hose, 1.5e-4 m^3 each by default), so they stay positive at
+  any piston position, and the continuity equations use the volumes' own rate
+  of change ``dV_i/dt = V_i'(x_p) v_p`` (``A_i v_p`` away from the floors, 0
+  beyond them): a piston pushed past an end displaces no more oil, so the
+  pressures stay where the valve, the leakage and the check valves hold them,
+  within ``[p_o - m, p_s + m]``. The end caps themselves are elastic stops at
+  ``x_p = +/- stroke/2`` (:func:`~suspension_ocp.models.stops.two_sided_stop_force`
+  with ``end_stop_stiffness``, ``end_stop_damping``, ``end_stop_engagement``),
+  zero inside the stroke.
+* Force on body and wheel: ``F = A1 p_1 - A2 p_2 - B_p v_p - F_0 + F_e``. The
   quarter-car coordinates are deviations from static equilibrium, where the
   cylinder carries ``F_0 = share m_s g`` (:func:`operating_point`); ``F`` is
-  the increment about it.
+  the increment about it. ``F_e`` is the end-cap contact (0 inside the stroke),
+  transmitted through the cylinder like its pressure force.
 * ``m_t`` (piston and rod) moves with the wheel and is part of Table 4's
   unsprung mass ``m_u``; it is not added again. It appears only in the reduced
   force balance (20)/(26).
@@ -64,9 +76,10 @@ import numpy as np
 
 from ...exceptions import ParameterError
 from ...params import GRAVITY, VehicleParams
+from ..stops import two_sided_stop_force
 from .params import ActuatorParams
 from .reduced import manifold_chamber_pressures, printed_reduced_coefficients
-from .smoothing import signed_sqrt, smooth_clip, smooth_ramp
+from .smoothing import signed_sqrt, smooth_clip, smooth_ramp, smooth_ramp_slope
 
 __all__ = [
     "HydraulicExpressions",
@@ -101,10 +114,16 @@ class HydraulicExpressions:
         Return line to chamber through the anti-cavitation check valves (m^3/s).
     volume_1, volume_2 : expression
         Chamber volumes (m^3), floored at the stroke-end volumes.
+    volume_rate_1, volume_rate_2 : expression
+        dV_1/dt, dV_2/dt (m^3/s): ``A1 v_p`` and ``-A2 v_p`` away from the
+        floors, 0 beyond the stroke ends.
+    end_stop_force : expression
+        F_e, the end caps' contact force on the piston (N), positive pushing it
+        out of a retracted end (the actuator's sign), 0 inside the stroke.
     pressure_force : expression
         A1 p_1 - A2 p_2, total cylinder pressure force (N).
     force : expression
-        A1 p_1 - A2 p_2 - B_p v_p - F_0, the increment on the masses (N).
+        A1 p_1 - A2 p_2 - B_p v_p - F_0 + F_e, the increment on the masses (N).
     load_pressure : expression
         p_L = p_1 - n p_2 (Pa), (14).
     spool_command : expression
@@ -123,6 +142,9 @@ class HydraulicExpressions:
     makeup_flow_2: Any
     volume_1: Any
     volume_2: Any
+    volume_rate_1: Any
+    volume_rate_2: Any
+    end_stop_force: Any
     pressure_force: Any
     force: Any
     load_pressure: Any
@@ -182,9 +204,18 @@ def hydraulic_expressions(
 
     v1_end, v2_end = a.chamber_end_volumes()
     # Volume floors at the stroke ends (the piston meets the end cap there), so a
-    # deflection beyond the stroke cannot make a volume vanish.
-    vol1 = v1_end + smooth_ramp(a.chamber_volume_1 + a.piston_area * x_p - v1_end, 0.1 * v1_end)
-    vol2 = v2_end + smooth_ramp(a.chamber_volume_2 - a.annulus_area * x_p - v2_end, 0.1 * v2_end)
+    # deflection beyond the stroke cannot make a volume vanish; the volume rates are
+    # the floors' own derivatives, so oil is conserved where the floors bend.
+    swept1 = a.chamber_volume_1 + a.piston_area * x_p - v1_end
+    swept2 = a.chamber_volume_2 - a.annulus_area * x_p - v2_end
+    vol1 = v1_end + smooth_ramp(swept1, 0.1 * v1_end)
+    vol2 = v2_end + smooth_ramp(swept2, 0.1 * v2_end)
+    dvol1 = a.piston_area * smooth_ramp_slope(swept1, 0.1 * v1_end) * v_p
+    dvol2 = -a.annulus_area * smooth_ramp_slope(swept2, 0.1 * v2_end) * v_p
+    end_stop = two_sided_stop_force(
+        x_p, v_p, clearance=0.5 * a.stroke, stiffness=a.end_stop_stiffness,
+        damping=a.end_stop_damping, engagement=a.end_stop_engagement,
+    )
 
     band = a.check_valve_band
     g1 = a.check_valve_conductance * a.piston_area
@@ -196,10 +227,10 @@ def hydraulic_expressions(
 
     leak_i = a.internal_leakage * (p1 - p2)
     dp1 = a.bulk_modulus / vol1 * (
-        q1 - a.piston_area * v_p - leak_i - a.external_leakage * p1 - relief1 + makeup1
+        q1 - dvol1 - leak_i - a.external_leakage * p1 - relief1 + makeup1
     )
     dp2 = a.bulk_modulus / vol2 * (
-        -q2 + a.annulus_area * v_p + leak_i - a.external_leakage * p2 - relief2 + makeup2
+        -q2 - dvol2 + leak_i - a.external_leakage * p2 - relief2 + makeup2
     )
     f_press = a.piston_area * p1 - a.annulus_area * p2
     return HydraulicExpressions(
@@ -215,8 +246,11 @@ def hydraulic_expressions(
         makeup_flow_2=makeup2,
         volume_1=vol1,
         volume_2=vol2,
+        volume_rate_1=dvol1,
+        volume_rate_2=dvol2,
+        end_stop_force=end_stop,
         pressure_force=f_press,
-        force=f_press - a.viscous_friction * v_p - static_force,
+        force=f_press - a.viscous_friction * v_p - static_force + end_stop,
         load_pressure=p1 - a.area_ratio * p2,
         spool_command=x_cmd,
     )
@@ -235,6 +269,9 @@ _FUNCTION_OUTPUTS = (
     "makeup_flow_2",
     "volume_1",
     "volume_2",
+    "volume_rate_1",
+    "volume_rate_2",
+    "end_stop_force",
     "pressure_force",
     "force",
     "load_pressure",

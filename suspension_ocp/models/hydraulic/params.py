@@ -146,6 +146,29 @@ class ActuatorParams(ParamsBase):
         "Pa", "0.1 MPa: opening band of the relief and make-up check valves"
     )
     """delta, pressure band over which the check valves open smoothly (Pa)."""
+    end_stop_stiffness: float = quantity(
+        "N/m",
+        "2.3e9: the piston meets the end cap through the rod, whose axial stiffness "
+        "E A / L = 2.1e11 Pa * pi (0.0375 m)^2 / 0.4 m = 2.3e9 N/m (75 mm steel rod, "
+        "0.4 m) is the softest part of the contact",
+        default=2.3e9,
+    )
+    """k_e, stiffness of the end-cap contact at either stroke end (N/m)."""
+    end_stop_damping: float = quantity(
+        "N s/m",
+        "2e5: damping ratio 0.1 of the contact mode (425 kg on 2.3e9 N/m; restitution "
+        "about 0.73), a steel-on-steel impact through seals and oil",
+        strict=False,
+        default=2.0e5,
+    )
+    """c_e, damping of the end-cap contact at full engagement (N s/m)."""
+    end_stop_engagement: float = quantity(
+        "m",
+        "1 mm: the contact stiffness builds up over the first millimetre (the cushion "
+        "spear entering its bore), which keeps the contact force C2 for the integrator",
+        default=1.0e-3,
+    )
+    """delta_e, penetration over which the end-cap stiffness rises from 0 to k_e (m)."""
 
     @classmethod
     def paper(cls) -> ActuatorParams:
@@ -176,6 +199,9 @@ class ActuatorParams(ParamsBase):
             orifice_transition_pressure=1.0e6,
             check_valve_conductance=3.0e-6,
             check_valve_band=1.0e5,
+            end_stop_stiffness=2.3e9,
+            end_stop_damping=2.0e5,
+            end_stop_engagement=1.0e-3,
         )
 
     @classmethod

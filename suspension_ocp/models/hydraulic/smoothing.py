@@ -7,7 +7,8 @@ valve is replaced by a C2 blend that is exact outside a narrow band:
 * :func:`smooth_ramp`, ``max(x, 0)``: the spool sign, over the
   ``spool_underlap`` (20 um, which is also the valve's null leakage), the check
   valves' opening over ``check_valve_band`` (0.1 MPa) and the chamber-volume
-  floors at the stroke ends;
+  floors at the stroke ends (with its slope :func:`smooth_ramp_slope`, the
+  volume's rate of change);
 * :func:`smooth_clip`: the saturation of the spool command at its travel;
 * :func:`signed_sqrt`, the orifice root ``sign(dp) sqrt(|dp|)``: laminar below
   ``orifice_transition_pressure`` (1 MPa). The blend bounds the stiffness
@@ -24,7 +25,7 @@ from typing import Any
 
 import casadi as ca
 
-__all__ = ["smooth_ramp", "smooth_clip", "signed_sqrt"]
+__all__ = ["smooth_ramp", "smooth_ramp_slope", "smooth_clip", "signed_sqrt"]
 
 
 def smooth_ramp(x: Any, width: float) -> Any:
@@ -47,6 +48,28 @@ def smooth_ramp(x: Any, width: float) -> Any:
     s = x / width
     inner = 0.5 * x + width * (3.0 / 16.0 + 3.0 / 8.0 * s**2 - 1.0 / 16.0 * s**4)
     return ca.if_else(x >= width, x, ca.if_else(x <= -width, 0.0 * x, inner))
+
+
+def smooth_ramp_slope(x: Any, width: float) -> Any:
+    """Derivative of :func:`smooth_ramp` in ``x`` (-): 1 for ``x >= width``, 0 for ``x <= -width``.
+
+    Inside the band it is ``1/2 + 3/4 s - 1/4 s^3``, ``s = x/width`` (C1). The
+    chamber model needs it for the rate of change of a floored volume,
+    ``dV/dt = V'(x_p) v_p``, so that mass is conserved where the floor bends.
+
+    Parameters
+    ----------
+    x : expression or float
+        Argument, in any unit.
+    width : float
+        Half-width of the blending band, in the unit of ``x``; ``<= 0`` for the
+        exact step of the exact ramp.
+    """
+    if width <= 0.0:
+        return ca.if_else(x > 0.0, 1.0, 0.0)
+    s = x / width
+    inner = 0.5 + 0.75 * s - 0.25 * s**3
+    return ca.if_else(x >= width, 1.0, ca.if_else(x <= -width, 0.0, inner))
 
 
 def smooth_clip(u: Any, limit: float, band: float) -> Any:
