@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -86,8 +87,11 @@ def export_controller(
         raise ControllerError(
             f"controller must be a Controller; got {type(controller).__name__}"
         )
-    name = name or controller.step.name()
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+    if isinstance(directory, bool) or not isinstance(directory, (str, os.PathLike)):
+        raise ControllerError(f"directory must be a path (str or os.PathLike); got "
+                              f"{type(directory).__name__} {directory!r}")
+    name = controller.step.name() if name is None else name
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
         raise ControllerError(f"name must be a C identifier; got {name!r}")
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)

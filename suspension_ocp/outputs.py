@@ -19,8 +19,10 @@ Two promises of the command line and of the study writers live here:
 What happens to an existing folder (``on_existing``): it is replaced as a
 whole, never merged (files of the previous run that the new run does not write
 disappear with it), and only if it is empty or was written by the same command
-(its marker file :data:`MARKER` says which). Anything else, say a home
-directory passed as ``--out`` by mistake, is refused before any work. The old
+(its marker file :data:`MARKER` says which) and holds no folder another command
+wrote (``tune``'s default ``results/tuning`` inside ``reproduce``'s ``results``).
+Anything else, say a home directory passed as ``--out`` by mistake, is refused
+before any work. The old
 folder is renamed aside (``.<name>.previous-<pid>-<random>``), the new one
 renamed in, then the old one removed; between the two renames (two system
 calls) the final name is briefly absent, never half written. A run killed with
@@ -120,6 +122,9 @@ def check_output_file(
         or has a suffix outside ``suffixes``.
     """
     p = _as_path(name, path)
+    if os.fspath(path).endswith(("/", os.sep)):
+        raise OutputError(f"{name} {os.fspath(path)!r} ends with a separator, so it names a "
+                          "folder; give a file name")
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise OutputError(
             f"{name} must end in {' or '.join(suffixes)}; got {str(p)!r}; "
@@ -195,6 +200,14 @@ def check_output_dir(name: str, path: Any, *, command: str) -> Path:
                 f" written {who}, not by {command!r} (no {MARKER} of it); the folder would be "
                 "replaced as a whole: choose a new or empty folder, or remove it first"
             )
+        for entry in entries:
+            inner = read_marker(p / entry) if (p / entry).is_dir() else None
+            if inner is not None and inner.get("written_by") != command:
+                raise OutputError(
+                    f"{name} {str(p)!r} holds {entry}/, written by "
+                    f"{inner.get('written_by')!r}; replacing the folder would delete it: "
+                    f"move {entry}/ out first, or choose another folder"
+                )
     return p
 
 

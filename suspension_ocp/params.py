@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any, ClassVar, Self
@@ -21,9 +23,11 @@ import numpy as np
 import tomli_w
 
 from .exceptions import ParameterError
+from .outputs import check_output_file
 
 __all__ = [
     "GRAVITY",
+    "MAX_TOML_BYTES",
     "DEFAULT_FORCE_AUTHORITY",
     "ParamsBase",
     "VehicleParams",
@@ -50,6 +54,11 @@ the smaller, rounded down, is 86 kN either way. Used as the clip of the outer
 controllers' demand and, through ``n_sigma`` standard deviations, as the RMS
 force bound of the tuning (:meth:`~suspension_ocp.synthesis.h2.RMSBounds.paper`).
 """
+
+
+MAX_TOML_BYTES = 1 << 20
+"""Largest parameter file :func:`load_toml` reads (bytes): a few hundred bytes are
+typical, and a bound keeps a wrong path (a device, a data file) from being read."""
 
 
 def quantity(
@@ -235,13 +244,32 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     Raises
     ------
     ParameterError
-        If the file is missing, is not valid TOML, or has unknown tables.
+        If the file is missing, is not a regular file of at most
+        :data:`MAX_TOML_BYTES` (``/dev/zero`` would never end), is not UTF-8,
+        is not valid TOML, or has unknown tables.
     """
+    if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
+        raise ParameterError(f"path must be a str or os.PathLike naming a TOML file; got "
+                             f"{type(path).__name__} {path!r}")
     path = Path(path)
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+        raise ParameterError(f"parameter file {path} is {kind}; pass a TOML file "
+                             "(`suspension-ocp params --write FILE` writes one)")
+    if info.st_size > MAX_TOML_BYTES:
+        raise ParameterError(f"parameter file {path} has {info.st_size} bytes, more than a "
+                             f"parameter file's {MAX_TOML_BYTES}; is it the right file?")
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"parameter file {path} is not UTF-8 text (byte {exc.start}); "
+                             "TOML files are UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -262,7 +290,7 @@ def write_toml(path: str | Path, *params: ParamsBase) -> Path:
     Parameters
     ----------
     path : str or Path
-        Output file (overwritten).
+        Output file (overwritten; missing parent folders are created).
     *params : ParamsBase
         The parameter sets, each written as its ``toml_table``.
 
@@ -270,8 +298,20 @@ def write_toml(path: str | Path, *params: ParamsBase) -> Path:
     -------
     Path
         The path written.
+
+    Raises
+    ------
+    ParameterError
+        If an entry of ``params`` is not a parameter set.
+    OutputError
+        If ``path`` cannot be written (:func:`~suspension_ocp.outputs.check_output_file`).
     """
-    path = Path(path)
+    path = check_output_file("path", path)
+    for i, p in enumerate(params):
+        if not isinstance(p, ParamsBase):
+            raise ParameterError(f"params[{i}] must be a parameter set (VehicleParams, "
+                                 f"ActuatorParams, ...); got {type(p).__name__} {p!r}")
+    path.parent.mkdir(parents=True, exist_ok=True)
     chunks = []
     for p in params:
         body = tomli_w.dumps({p.toml_table: p.to_dict()})

@@ -351,7 +351,8 @@ def test_profile_properties_and_resample():
 
 def test_road_from_name():
     kw = dict(speed=10.0, duration=3.0, dt=0.01)
-    bump = road_from_name("bump", seed=0, **kw)
+    # the bump lasts 0.06 s at 10 m/s: sampled at 1 ms (0.01 s would not resolve it)
+    bump = road_from_name("bump", seed=0, **{**kw, "dt": 1e-3})
     assert bump.metadata["onset_s"] == 1.0 and bump.height.max() == pytest.approx(0.11)
     iso = road_from_name("iso-c", seed=4, **kw)
     np.testing.assert_array_equal(
@@ -413,6 +414,8 @@ BAD_CALLS = [
     (_bump(speed=0.0), "speed"),
     (_bump(height=float("nan")), "height"),
     (_bump(dt=0.0), "dt"),
+    (_bump(dt=0.01), "resolve the bump"),  # 6 samples over the 0.06 s bump
+    (_bump(dt=0.1), "resolve the bump"),  # coarser than the bump: it would vanish
     (_bump(onset=2.99), "duration"),  # bump runs past the end
     (lambda: flat_road(0.0, 1e-3), "duration"),
     (lambda: flat_road(5e-4, 1e-3), "duration"),  # shorter than one step
@@ -477,6 +480,12 @@ BAD_CSV = [
     ("0,0\n1,0\n1,0.1\n", "line 3: distance"),
     ("0,0\n2,0\n1,0.1\n", "line 3: distance"),
     ("d,h\nx,y\n0,0\n1,0\n", "line 2"),  # a second header line
+    # Python's float() reads 1_000 as 1000: a typo that must not become a 1 km bump
+    ("0,0\n1,1_000\n2,0\n", "line 2: cell '1_000'"),
+    ("0,0\n1,0x10\n2,0\n", "line 2: cell '0x10'"),
+    # a first data row with a typo is not a header: it is reported, not dropped
+    ("0,0.O1\n1,0\n2,0\n", "line 1: cell '0.O1'"),
+    ("# comment\nd,h\n0,0\n1,0.0l\n", "line 4: cell '0.0l'"),
 ]
 
 
@@ -487,6 +496,27 @@ def test_malformed_csv_names_file_and_line(tmp_path, text, word):
     with pytest.raises(RoadError, match=word) as info:
         measured_road(csv, speed=1.0, dt=0.01)
     assert "bad.csv" in str(info.value)
+
+
+def test_a_header_is_accepted_only_when_no_cell_is_a_number(tmp_path):
+    csv = tmp_path / "ok.csv"
+    csv.write_text("distance [m], height [m]\n0,0\n10,0.01\n")
+    assert measured_road(csv, speed=10.0, dt=0.1).height[-1] == pytest.approx(0.01)
+    csv.write_text("0,0\n10,0.01\n")  # no header at all: the first row is data
+    assert measured_road(csv, speed=10.0, dt=0.1).height[-1] == pytest.approx(0.01)
+
+
+def test_road_files_that_are_not_regular_utf8_files(tmp_path):
+    with pytest.raises(RoadError, match="not a regular file"):
+        measured_road("/dev/zero", speed=1.0, dt=0.01)  # would be read forever
+    with pytest.raises(RoadError, match="folder"):
+        measured_road(tmp_path, speed=1.0, dt=0.01)
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes("distance,h\u00f6he\n0,0\n1,0\n".encode("latin-1"))
+    with pytest.raises(RoadError, match="not UTF-8"):
+        measured_road(latin, speed=1.0, dt=0.01)
+    with pytest.raises(RoadError, match="path must be a str"):
+        measured_road(3, speed=1.0, dt=0.01)
 
 
 def test_measured_road_missing_file_and_too_long(tmp_path):

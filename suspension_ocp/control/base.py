@@ -41,7 +41,8 @@ import numpy as np
 from ..exceptions import ControllerError
 from ..labels import plain_labels
 from ..models.linear import LinearSystem
-from ..validation import check_number
+from ..models.plant import Plant
+from ..validation import check_instance, check_number
 
 __all__ = [
     "Controller",
@@ -49,6 +50,8 @@ __all__ = [
     "cascade",
     "make_controller",
     "check_period",
+    "check_plant",
+    "check_controller",
 ]
 
 
@@ -304,6 +307,45 @@ def check_period(period: float) -> float:
     return check_number("period", period, "s", error=ControllerError)
 
 
+def check_plant(plant: Any) -> Plant:
+    """Return ``plant`` if it is a :class:`~suspension_ocp.models.plant.Plant`, else raise.
+
+    Parameters
+    ----------
+    plant : Any
+        What a controller builder was given as its plant.
+
+    Returns
+    -------
+    Plant
+
+    Raises
+    ------
+    ControllerError
+        Naming the argument and what came.
+    """
+    return check_instance("plant", plant, Plant, error=ControllerError,
+                          what="a Plant (quarter_car() or hydraulic_quarter_car())")
+
+
+def check_controller(name: str, controller: Any) -> Controller:
+    """Return ``controller`` if it is a :class:`Controller`, else raise ControllerError.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    controller : Any
+        The value to check.
+
+    Returns
+    -------
+    Controller
+    """
+    return check_instance(name, controller, Controller, error=ControllerError,
+                          what="a Controller (from passive(), state_feedback(), lqg(), ...)")
+
+
 def make_controller(
     name: str,
     *,
@@ -413,6 +455,8 @@ def cascade(outer: Controller, inner: Controller, *, name: str | None = None) ->
     -------
     Controller
     """
+    check_controller("outer", outer)
+    check_controller("inner", inner)
     if outer.measurement_names != inner.measurement_names:
         raise ControllerError(
             f"cannot cascade {outer.name!r} and {inner.name!r}: they were built for "

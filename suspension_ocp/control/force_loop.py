@@ -72,7 +72,7 @@ from ..models.hydraulic.chamber import operating_point
 from ..models.hydraulic.params import ActuatorParams
 from ..models.hydraulic.smoothing import signed_sqrt, smooth_ramp
 from ..models.plant import Plant
-from .base import Controller, check_period, make_controller
+from .base import Controller, check_period, check_plant, make_controller
 
 __all__ = ["force_loop", "FORCE_LOOP_AUX"]
 
@@ -160,6 +160,7 @@ def force_loop(
         If the plant is not a hydraulic quarter car, carries no actuator, or a
         gain, period or margin is out of range.
     """
+    check_plant(plant)
     a, period = _check_arguments(plant, actuator, k_p, period, pressure_margin)
     f0 = operating_point(plant.params["vehicle"], a).static_force
     y = ca.SX.sym("y", len(plant.output_names))

@@ -22,7 +22,7 @@ import numpy as np
 from ..exceptions import ControllerError
 from ..labels import FORCE_DEMAND, SATURATED, plain_labels, strip_unit
 from ..models.plant import Plant
-from .base import Controller, make_controller
+from .base import Controller, check_controller, check_plant, make_controller
 
 __all__ = ["fpl", "FPL_AUX"]
 
@@ -78,6 +78,9 @@ def fpl(
         Command ``"force_demand [N]"``; state ``[impedance, position, lqg]``;
         aux :data:`FPL_AUX`.
     """
+    check_plant(plant)
+    for label, block in (("lqg", lqg), ("impedance", impedance), ("position", position)):
+        check_controller(label, block)
     blocks = {"lqg": lqg, "impedance": impedance, "position": position}
     for label, block in blocks.items():
         if block.measurement_names != plant.output_names:

@@ -48,7 +48,7 @@ from ..exceptions import ControllerError, ParameterError
 from ..labels import FORCE_DEMAND, SATURATED, strip_unit
 from ..models.plant import Plant
 from ..params import ParamsBase, quantity
-from .base import Controller, check_period, make_controller
+from .base import Controller, check_period, check_plant, make_controller
 from .fuzzy import (
     DEFAULT_OUTPUT_POINTS,
     FUZZY_UNIVERSE,
@@ -318,6 +318,7 @@ def fuzzy_pid(
         (``actuator_force [N]`` on the ideal quarter car), else
         ``force_demand [N]`` (for cascading into a force loop).
     """
+    check_plant(plant)
     gains = FuzzyPIDGains.default() if gains is None else _check_gains(gains)
     period = check_period(period)
     try:

@@ -37,7 +37,7 @@ from ..models.linear import LinearSystem
 from ..models.plant import Plant
 from ..params import GRAVITY, ParamsBase, VehicleParams, quantity
 from ..validation import check_number
-from .base import Controller, check_period, make_controller
+from .base import Controller, check_period, check_plant, make_controller
 
 __all__ = [
     "ImpedanceParams",
@@ -225,6 +225,7 @@ def impedance(
     Controller
         State ``[z_sd, dz_sd]``; command ``"z_sd [m]"``; aux the ``F_dl`` used.
     """
+    check_plant(plant)
     _check_params(params)
     period = check_period(period)
     try:

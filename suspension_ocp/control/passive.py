@@ -7,7 +7,7 @@ import casadi as ca
 from ..exceptions import ControllerError
 from ..labels import FORCE_DEMAND, unit_of
 from ..models.plant import Plant
-from .base import Controller, make_controller
+from .base import Controller, check_plant, make_controller
 
 __all__ = ["passive", "ideal_force"]
 
@@ -24,6 +24,7 @@ def passive(plant: Plant, *, period: float = 1e-3) -> Controller:
     period : float
         Sampling period (s); irrelevant to the response, kept for the interface.
     """
+    check_plant(plant)
     y = ca.SX.sym("y", len(plant.output_names))
     return make_controller(
         "passive",
@@ -60,6 +61,7 @@ def ideal_force(plant: Plant, *, period: float = 1e-3, name: str = "ideal_force"
     Controller
         Reference ``"force_demand [N]"``, command the plant's force input, no state.
     """
+    check_plant(plant)
     if plant.n_inputs != 1 or unit_of(plant.input_names[0]) != "N":
         raise ControllerError(
             f"ideal_force needs a plant with one force input in N; plant {plant.name!r} takes "

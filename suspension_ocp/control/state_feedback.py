@@ -27,7 +27,7 @@ from ..labels import FORCE_DEMAND, SATURATED, strip_unit
 from ..models.plant import Plant
 from ..synthesis.kalman import DiscreteKalmanResult
 from ..synthesis.lqr import LQRResult
-from .base import Controller, check_period, make_controller
+from .base import Controller, check_period, check_plant, make_controller
 
 __all__ = ["STATE_OUTPUTS", "state_feedback", "lqg"]
 
@@ -75,6 +75,7 @@ def state_feedback(
         No state; command ``"force_demand [N]"``; aux
         ``"force_demand_unsaturated [N]"``.
     """
+    check_plant(plant)
     period = check_period(period)
     gain = _gain(K, state_outputs)
     idx = [_output_index(plant, s, "state_outputs") for s in state_outputs]
@@ -157,6 +158,7 @@ def lqg(
         State ``xh_k-1|k-1`` (n); command ``"force_demand [N]"``; aux the
         unsaturated demand and the current estimate ``xh_k|k``.
     """
+    check_plant(plant)
     period = check_period(period)
     if not isinstance(kalman_result, DiscreteKalmanResult):
         raise ControllerError(

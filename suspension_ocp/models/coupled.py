@@ -42,8 +42,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..exceptions import SimulationError
+from ..exceptions import ParameterError, SimulationError
 from ..params import VehicleParams
+from ..validation import check_instance
 from .hydraulic.chamber import (
     check_valve_margin,
     hydraulic_expressions,
@@ -52,7 +53,12 @@ from .hydraulic.chamber import (
 )
 from .hydraulic.params import ActuatorParams
 from .plant import Plant
-from .quarter_car import QUARTER_CAR_OUTPUTS, QUARTER_CAR_STATES, quarter_car_expressions
+from .quarter_car import (
+    QUARTER_CAR_OUTPUTS,
+    QUARTER_CAR_STATES,
+    check_tire,
+    quarter_car_expressions,
+)
 
 __all__ = [
     "HYDRAULIC_STATES",
@@ -116,8 +122,11 @@ def hydraulic_quarter_car(
         :data:`HYDRAULIC_OUTPUTS`; ``params`` holds ``vehicle``, ``actuator`` and
         ``operating_point``.
     """
-    vehicle = VehicleParams.paper() if vehicle is None else vehicle
-    actuator = ActuatorParams.paper() if actuator is None else actuator
+    vehicle = check_instance("vehicle", vehicle, VehicleParams, optional=True,
+                             error=ParameterError) or VehicleParams.paper()
+    actuator = check_instance("actuator", actuator, ActuatorParams, optional=True,
+                              error=ParameterError) or ActuatorParams.paper()
+    check_tire(tire)
     op = operating_point(vehicle, actuator)
     x = ca.SX.sym("x", len(HYDRAULIC_STATES))
     u = ca.SX.sym("u", 1)
@@ -171,6 +180,8 @@ def hydraulic_quarter_car(
 
 
 def _actuator_of(plant: Plant) -> ActuatorParams:
+    check_instance("plant", plant, Plant, error=SimulationError,
+                   what="a Plant from hydraulic_quarter_car()")
     act = plant.params.get("actuator") if plant.params else None
     if not isinstance(act, ActuatorParams) or plant.n_states != len(HYDRAULIC_STATES):
         raise SimulationError(

@@ -29,6 +29,15 @@ ROAD_SIGNALS = (ROAD_HEIGHT, ROAD_VELOCITY)
 """Disturbance labels shared by every plant: z_r and dz_r."""
 
 
+def _vector(name: str, value: Any) -> np.ndarray:
+    """``value`` as a flat float array, or SuspensionOCPError naming ``name``."""
+    try:
+        return np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise SuspensionOCPError(f"{name} must be an array of numbers; got "
+                                 f"{type(value).__name__} {value!r}"[:300]) from None
+
+
 @dataclasses.dataclass(frozen=True)
 class Plant:
     """Immutable plant: CasADi dynamics and outputs with signal labels.
@@ -169,9 +178,9 @@ class Plant:
         LinearSystem
             Deviation model about the operating point.
         """
-        x = self.x_eq if x is None else np.asarray(x, float).ravel()
-        u = self.u_eq if u is None else np.asarray(u, float).ravel()
-        w = np.zeros(len(self.disturbance_names)) if w is None else np.asarray(w, float)
+        x = self.x_eq if x is None else _vector("x", x)
+        u = self.u_eq if u is None else _vector("u", u)
+        w = np.zeros(len(self.disturbance_names)) if w is None else _vector("w", w)
         if x.size != self.n_states or u.size != self.n_inputs:
             raise SuspensionOCPError(
                 f"operating point must have {self.n_states} states and {self.n_inputs} "

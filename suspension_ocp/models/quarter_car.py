@@ -28,6 +28,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..params import VehicleParams
+from ..validation import check_instance
 from .plant import Plant
 from .stops import two_sided_stop_force
 
@@ -91,7 +92,7 @@ def check_tire(tire: str) -> str:
     ParameterError
         If ``tire`` is not one of :data:`TIRE_MODELS`.
     """
-    if tire not in TIRE_MODELS:
+    if not isinstance(tire, str) or tire not in TIRE_MODELS:
         raise ParameterError(f"tire must be one of {', '.join(TIRE_MODELS)}; got {tire!r}")
     return tire
 
@@ -221,7 +222,9 @@ def quarter_car(vehicle: VehicleParams | None = None, *, tire: str = "linear") -
         Input ``actuator_force [N]``; with zero input it is the passive
         suspension (1).
     """
-    vehicle = VehicleParams.paper() if vehicle is None else vehicle
+    vehicle = check_instance("vehicle", vehicle, VehicleParams, optional=True,
+                             error=ParameterError) or VehicleParams.paper()
+    check_tire(tire)
     x = ca.SX.sym("x", 4)
     u = ca.SX.sym("u", 1)
     w = ca.SX.sym("w", 2)

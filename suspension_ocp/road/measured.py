@@ -5,6 +5,8 @@ from __future__ import annotations
 import functools
 import math
 import os
+import re
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -20,17 +22,45 @@ _number = functools.partial(check_number, error=RoadError)
 # ----------------------------------------------------------------------------- measured
 _CSV_FIX = "the file must hold two comma-separated columns: distance [m], height [m]"
 
+_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+"""A decimal number as a CSV writer prints it. Python's ``float`` also takes
+``1_000`` (underscores), ``infinity`` and surrounding whitespace; a road height
+``1_000`` read as 1000 m is a typo that must not pass."""
 
-def _read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
+_NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+
+
+def _number_or_none(cell: str) -> float | None:
+    """The cell as a float if it is a plain decimal number (or nan/inf), else None."""
+    if _NUMBER.fullmatch(cell) or _NON_FINITE.fullmatch(cell):
+        return float(cell)
+    return None
+
+
+def _read_text(path: Path) -> str:
+    """The file's text; a regular UTF-8 file only (``/dev/zero`` would never end)."""
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        info = path.stat()
     except OSError as exc:
         raise RoadError(
             f"cannot read road file {path}: {exc.strerror or exc}; pass road_file/path of "
             f"an existing CSV ({_CSV_FIX})"
         ) from None
-    except UnicodeDecodeError:
-        raise RoadError(f"road file {path} is not UTF-8 text; {_CSV_FIX}") from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+        raise RoadError(f"road file {path} is {kind}; pass the path of a CSV file ({_CSV_FIX})")
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise RoadError(f"cannot read road file {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise RoadError(
+            f"road file {path} is not UTF-8 text (byte {exc.start}); {_CSV_FIX}"
+        ) from None
+
+
+def _read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    text = _read_text(path)
     rows: list[tuple[float, float]] = []
     header_seen = False
     prev_line = 0
@@ -44,17 +74,20 @@ def _read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 f"{path}, line {lineno}: expected 2 columns, got {len(cells)} ({line!r}); "
                 f"{_CSV_FIX}"
             )
-        try:
-            d, h = float(cells[0]), float(cells[1])
-        except ValueError:
-            if not rows and not header_seen:
-                header_seen = True  # one optional header line before the data
+        values = [_number_or_none(c) for c in cells]
+        if None in values:
+            # A header names its columns: no cell of it is a number. A first line with a
+            # number and a typo is a data row with a typo, not a header.
+            if not rows and not header_seen and all(v is None for v in values):
+                header_seen = True
                 continue
-            bad = next(c for c in cells if not _is_float(c))
+            bad = cells[values.index(None)]
             raise RoadError(
-                f"{path}, line {lineno}: cell {bad!r} is not a number; {_CSV_FIX} "
-                "(only the first line may be a header)"
-            ) from None
+                f"{path}, line {lineno}: cell {bad!r} is not a number (plain decimal, e.g. "
+                f"0.012 or 1.2e-2); {_CSV_FIX} (only the first line may be a header, "
+                "and none of its cells is a number)"
+            )
+        d, h = values
         for label, value in (("distance", d), ("height", h)):
             if not math.isfinite(value):
                 raise RoadError(
@@ -77,14 +110,6 @@ def _read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return data[:, 0], data[:, 1]
 
 
-def _is_float(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
-
-
 def measured_road(
     path: str | os.PathLike[str],
     *,
@@ -97,9 +122,11 @@ def measured_road(
     Parameters
     ----------
     path : str or os.PathLike
-        CSV file with two comma-separated columns, distance (m) and height (m);
-        one optional header line; blank lines and lines starting with ``#`` are
-        skipped; distance strictly increasing.
+        CSV file (a regular UTF-8 file) with two comma-separated columns,
+        distance (m) and height (m), as plain decimal numbers (``1_000`` or
+        ``1,000`` are rejected); one optional header line whose cells are all
+        labels; blank lines and lines starting with ``#`` are skipped; distance
+        strictly increasing.
     speed : float
         Vehicle speed ``v`` (m/s), > 0. The tire is at the first row's distance
         at ``t = 0``.
@@ -123,6 +150,9 @@ def measured_road(
     """
     speed = _number("speed", speed, "m/s")
     dt = _number("dt", dt, "s")
+    if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
+        raise RoadError(f"path must be a str or os.PathLike naming a CSV file; got "
+                        f"{type(path).__name__} {path!r}")
     path = Path(path)
     dist, h = _read_profile_csv(path)
     span = (dist[-1] - dist[0]) / speed

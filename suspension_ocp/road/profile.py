@@ -19,10 +19,17 @@ import numpy as np
 from ..exceptions import RoadError
 from ..validation import check_number
 
-__all__ = ["GRID_SLACK", "RoadProfile", "time_grid", "bump_road", "flat_road"]
+__all__ = ["GRID_SLACK", "BUMP_SAMPLES", "RoadProfile", "time_grid", "bump_road",
+           "flat_road"]
 
 GRID_SLACK = 1e-9
 """Relative slack when a duration is compared with a grid (float rounding of k dt)."""
+
+BUMP_SAMPLES = 10
+"""Fewest road steps across a bump (:func:`bump_road`): the raised cosine sampled
+this finely keeps at least ``(1 + cos(pi/10))/2 = 97.5 %`` of its height wherever
+the samples fall; a coarser grid cuts it, and one coarser than the bump can miss
+it altogether (all-zero metrics on a "bump" road)."""
 
 # ----------------------------------------------------------------------------- checks
 _number = functools.partial(check_number, error=RoadError)
@@ -269,12 +276,19 @@ def bump_road(
     duration : float
         Road duration (s), >= ``onset + l/v``.
     dt : float
-        Sample step (s), > 0.
+        Sample step (s), > 0, at most ``l / (v`` :data:`BUMP_SAMPLES` ``)`` so that
+        the bump is resolved (the sampled peak is then at least 97.5 % of ``h``).
 
     Returns
     -------
     RoadProfile
         Named ``"bump"``; zero outside ``[onset, onset + l/v]``.
+
+    Raises
+    ------
+    RoadError
+        For out-of-range numbers, a ``dt`` that does not resolve the bump, or a
+        ``duration`` that ends before it.
     """
     h = _number("height", height, "m", minimum=None)
     ell = _number("length", length, "m")
@@ -283,6 +297,12 @@ def bump_road(
     duration = _number("duration", duration, "s")
     dt = _number("dt", dt, "s")
     end = onset + ell / speed
+    if dt > ell / speed / BUMP_SAMPLES * (1.0 + GRID_SLACK):
+        raise RoadError(
+            f"dt must be <= {ell / speed / BUMP_SAMPLES:.4g} s to resolve the bump "
+            f"({BUMP_SAMPLES} samples over its {ell / speed:.4g} s = length/speed; a coarser "
+            f"grid cuts its height or misses it); got dt = {dt:g} s"
+        )
     if end > duration * (1.0 + GRID_SLACK):
         raise RoadError(
             f"duration must be >= onset + length/speed = {end:g} s so that the whole bump "

@@ -13,6 +13,7 @@ import numpy as np
 from ..exceptions import SimulationError
 from ..labels import is_saturation_flag, plain_labels, strip_unit
 from ..metrics import suspension_metrics
+from ..outputs import check_output_file
 
 __all__ = ["SimulationResult"]
 
@@ -219,16 +220,26 @@ class SimulationResult:
         Parameters
         ----------
         path : str or Path
-            Destination; the suffix ``.npz`` is added if missing.
+            Destination ending in ``.npz``; a name without a suffix gets
+            ``.npz`` appended (as :func:`numpy.savez` does). Missing parent
+            folders are created.
 
         Returns
         -------
         Path
             The file written.
+
+        Raises
+        ------
+        OutputError
+            If ``path`` has another suffix (``out.txt`` is not silently written
+            as ``out.npz``) or cannot be written.
         """
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_suffix(".npz")
+        path = check_output_file("path", path)
+        if path.suffix == "":
+            path = path.with_name(path.name + ".npz")
+        path = check_output_file("path", path, suffixes=(".npz",))
+        path.parent.mkdir(parents=True, exist_ok=True)
         meta = {
             "metrics": dict(self.metrics),
             "metadata": dict(self.metadata),

@@ -42,7 +42,7 @@ from ..exceptions import ControllerError, SimulationError
 from ..labels import is_force_demand, plain_labels
 from ..models.plant import Plant
 from ..road import RoadProfile
-from ..validation import check_number
+from ..validation import check_bool, check_instance, check_number
 from ..version import __version__
 from .result import SimulationResult
 
@@ -261,6 +261,39 @@ class _BlockInputs(NamedTuple):
     n_blocks: int
 
 
+def _check_types(plant: Any, controller: Any, sensor_noise: Any, rng: Any,
+                 compile: Any) -> None:
+    """The arguments' types, named in SimulationError (not an AttributeError deep inside)."""
+    check_instance("plant", plant, Plant, error=SimulationError,
+                   what="a Plant (quarter_car(), hydraulic_quarter_car() or Design.plant)")
+    check_instance("controller", controller, Controller, error=SimulationError,
+                   what="a Controller (passive(plant), Design.controller, ...)")
+    check_bool("compile", compile, error=SimulationError)
+    if sensor_noise is not None:
+        if not isinstance(sensor_noise, Mapping):
+            raise SimulationError(
+                "sensor_noise must be a mapping {output name: std} or None; got "
+                f"{type(sensor_noise).__name__} {sensor_noise!r}")
+        for name in sensor_noise:
+            if not isinstance(name, str):
+                raise SimulationError(f"sensor_noise keys must be output names (str); got "
+                                      f"{name!r}")
+    check_instance("rng", rng, np.random.Generator, optional=True, error=SimulationError,
+                   what="a numpy.random.Generator (numpy.random.default_rng(seed))")
+
+
+def _as_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array, or SimulationError naming ``name``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SimulationError(f"{name} must be an array of numbers; got "
+                              f"{type(value).__name__} {value!r}"[:300]) from None
+    if not np.all(np.isfinite(arr)):
+        raise SimulationError(f"{name} must be finite; got {value!r}"[:300])
+    return arr
+
+
 def _check_pair(plant: Plant, controller: Controller, dt: float) -> int:
     """Check that ``controller`` drives ``plant`` at a whole number of steps ``dt``.
 
@@ -336,7 +369,7 @@ def _sample_road(road: Any, dt: float, period: float, n_sub: int,
 
 def _initial_state(plant: Plant, x0: Any) -> np.ndarray:
     """The plant state at t = 0: ``x0``, or the plant's equilibrium if None."""
-    xp0 = plant.x_eq if x0 is None else np.asarray(x0, float).ravel()
+    xp0 = plant.x_eq if x0 is None else _as_array("x0", x0).ravel()
     if xp0.size != plant.n_states:
         raise SimulationError(f"x0 must have {plant.n_states} entries; got {xp0.size}")
     return xp0
@@ -347,7 +380,7 @@ def _reference_matrix(controller: Controller, reference: Any, n_ctrl: int) -> np
     n_r = len(controller.reference_names)
     if reference is None:
         return np.zeros((n_r, n_ctrl))
-    ref = np.asarray(reference, float)
+    ref = _as_array("reference", reference)
     if ref.ndim <= 1 and ref.size == n_r:
         return np.tile(ref.reshape(n_r, 1), (1, n_ctrl))
     if ref.shape == (n_ctrl, n_r):
@@ -550,10 +583,13 @@ def simulate(
     ControllerError
         If ``controller`` was built for another plant.
     SimulationError
-        For a ``road`` that is not a ``RoadProfile``, a bad step, duration,
-        ``x0``, ``reference`` or noise request, or a failed integration.
+        For a ``plant``, ``controller``, ``road``, ``rng`` or ``compile`` of the
+        wrong type (a duck-typed road is rejected: a ``RoadProfile`` checks that
+        its time starts at 0, increases uniformly and is finite), a bad step,
+        duration, ``x0``, ``reference`` or noise request, or a failed integration.
     """
     dt = _check_number("dt", dt, "seconds")
+    _check_types(plant, controller, sensor_noise, rng, compile)
     n_sub = _check_pair(plant, controller, dt)
     grid = _sample_road(road, dt, controller.period, n_sub, duration)
     xp0 = _initial_state(plant, x0)

@@ -33,15 +33,18 @@ from ..control.base import Controller, cascade
 from ..control.passive import ideal_force as ideal_force_block
 from ..control.passive import passive
 from ..control.state_feedback import lqg, state_feedback
-from ..exceptions import ControllerError
+from ..exceptions import ControllerError, ParameterError
+from ..models.hydraulic.params import ActuatorParams
 from ..models.linear import LinearSystem
 from ..models.plant import Plant
 from ..models.quarter_car import check_tire, quarter_car
 from ..params import DEFAULT_FORCE_AUTHORITY, VehicleParams
+from ..road import road_roughness
 from ..synthesis.h2 import RMSBounds
 from ..synthesis.kalman import discrete_kalman, road_velocity_intensity
 from ..synthesis.lqr import LQRResult, paper_lqr
 from ..synthesis.lqr_tuning import search_lqr_weights
+from ..validation import check_bool, check_instance, check_number
 
 __all__ = ["Design", "DESIGNS", "build_design", "design_names", "FORCE_LOOP_GAIN",
            "tuned_lqr"]
@@ -84,14 +87,13 @@ class Design:
     notes: tuple[str, ...] = ()
 
 
-@functools.lru_cache(maxsize=16)
 def tuned_lqr(vehicle: VehicleParams, road_class: str = "C", speed: float = 10.0) -> LQRResult:
     """The paper-style LQR baseline: weights from the grid search, as an :class:`LQRResult`.
 
     Parameters
     ----------
     vehicle : VehicleParams
-        The vehicle (hashable: results are cached).
+        The vehicle (results are cached per vehicle, class and speed).
     road_class : str
         ISO 8608 class of the design road.
     speed : float
@@ -101,6 +103,20 @@ def tuned_lqr(vehicle: VehicleParams, road_class: str = "C", speed: float = 10.0
     -------
     LQRResult
     """
+    check_instance("vehicle", vehicle, VehicleParams, error=ParameterError)
+    road_class = _road_letter(road_class)
+    speed = check_number("speed", speed, "m/s", error=ParameterError)
+    return _tuned_lqr(vehicle, road_class, speed)
+
+
+def _road_letter(road_class: Any) -> str:
+    """The ISO class letter of ``road_class`` (``"c"``, ``"iso-c"`` -> ``"C"``), checked."""
+    road_roughness(road_class)
+    return road_class.strip().upper().removeprefix("ISO-")
+
+
+@functools.lru_cache(maxsize=16)
+def _tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float) -> LQRResult:
     sys = quarter_car(vehicle).linearize()
     found = search_lqr_weights(sys, roughness=road_class, speed=speed,
                                bounds=RMSBounds.paper(vehicle))
@@ -254,11 +270,30 @@ def build_design(
         ``"linear"`` (the paper's tire, which also pulls) or ``"unilateral"``
         (it leaves the road instead); the designs themselves are made on the
         linear model either way.
+
+    Returns
+    -------
+    Design
+
+    Raises
+    ------
+    ControllerError
+        For an unknown ``name`` or an ``ideal_force`` that is not a bool.
+    ParameterError
+        For a ``vehicle``, ``actuator``, ``speed`` or ``tire`` of the wrong type or
+        out of range.
+    RoadError
+        For an unknown ``road_class``.
     """
-    if name not in DESIGNS:
+    if not isinstance(name, str) or name not in DESIGNS:
         raise ControllerError(
             f"unknown controller {name!r}; valid controllers are: {', '.join(DESIGNS)}"
         )
-    vehicle = VehicleParams.paper() if vehicle is None else vehicle
+    vehicle = check_instance("vehicle", vehicle, VehicleParams, optional=True,
+                             error=ParameterError) or VehicleParams.paper()
+    check_instance("actuator", actuator, ActuatorParams, optional=True, error=ParameterError)
+    speed = check_number("speed", speed, "m/s", error=ParameterError)
+    road_class = _road_letter(road_class)
+    ideal_force = check_bool("ideal_force", ideal_force, error=ControllerError)
     check_tire(tire)
     return DESIGNS[name](vehicle, actuator, speed, road_class, ideal_force, tire)

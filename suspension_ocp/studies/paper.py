@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import METRIC_UNITS, decline_ratio
+from ..outputs import atomic_directory, check_output_dir
 from ..plotting import (
     plot_road,
     plot_speed_sweep,
@@ -30,8 +31,11 @@ from ..sim.simulate import simulate
 from ..version import __version__
 from .designs import DESIGNS, build_design
 
-__all__ = ["StudySettings", "PAPER_TABLE5", "LABELS", "run_paper_study", "run_paper_case",
-           "design_scores"]
+__all__ = ["StudySettings", "PAPER_TABLE5", "LABELS", "STUDY_WRITER", "run_paper_study",
+           "run_paper_case", "design_scores"]
+
+STUDY_WRITER = "suspension-ocp reproduce"
+"""Marker of a folder written by :func:`run_paper_study` (``suspension-ocp reproduce``)."""
 
 INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
 """The three indicators of Table 5."""
@@ -169,10 +173,18 @@ def run_paper_study(
 ) -> dict[str, Any]:
     """Run the study and write its files to ``out_dir``.
 
+    The folder is written atomically
+    (:func:`~suspension_ocp.outputs.atomic_directory`): every file goes into a
+    hidden sibling first, renamed to ``out_dir`` once all are written, so an
+    interrupted run leaves the previous results intact and no half-written file
+    under ``out_dir``. An existing ``out_dir`` is replaced as a whole if it is
+    empty or was written by this study before (its marker says so); any other
+    folder is refused before the simulations start.
+
     Parameters
     ----------
     out_dir : path
-        Output folder (created).
+        Output folder.
     settings : StudySettings, optional
     fast : bool
         Shorter records (2 s) for smoke tests; the files say so.
@@ -183,12 +195,16 @@ def run_paper_study(
     -------
     dict
         ``{"table5": {road: {controller: metrics}}, "sweep": {...}}``.
+
+    Raises
+    ------
+    OutputError
+        If ``out_dir`` may not be replaced or written (before any simulation).
     """
     settings = settings or StudySettings()
     if fast:
         settings = dataclasses.replace(settings, duration=2.0)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_dir("out_dir", out_dir, command=STUDY_WRITER)
     names = _available(settings.controllers)
     started = time.perf_counter()
     say = Progress("study", enabled=progress)
@@ -227,13 +243,14 @@ def run_paper_study(
     bounds = {}
     for road_name in ("iso-c", "bump"):
         bounds[road_name] = design_scores(roads[road_name], names=names)
-    _write_bound(out, bounds)
 
-    _write_table5(out, table, names)
-    _write_sweep(out, settings, sweep, names)
-    _write_figures(out, settings, roads, runs, sweep, names)
-    _write_metrics_json(out, settings, table, sweep, runs, fast, unilateral)
-    _write_readme(out, settings, table, sweep, names, fast, unilateral)
+    with atomic_directory(out, command=STUDY_WRITER, name="out_dir") as tmp:
+        _write_bound(tmp, bounds)
+        _write_table5(tmp, table, names)
+        _write_sweep(tmp, settings, sweep, names)
+        _write_figures(tmp, settings, roads, runs, sweep, names)
+        _write_metrics_json(tmp, settings, table, sweep, runs, fast, unilateral)
+        _write_readme(tmp, settings, table, sweep, names, fast, unilateral)
     say.note(f"done in {time.perf_counter() - started:.1f} s; wrote {out}/")
     return {"table5": table, "sweep": sweep}
 

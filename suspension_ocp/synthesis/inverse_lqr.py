@@ -21,6 +21,7 @@ import scipy.linalg as sla
 from ..exceptions import SuspensionOCPError, SynthesisError
 from ..labels import plain_labels
 from ..models.linear import LinearSystem
+from ..validation import check_instance
 from .covariance import check_gain, stationary_covariance
 from .lqr import PAPER_OUTPUTS, lqr
 
@@ -143,6 +144,8 @@ def inverse_lqr(
         Weights, residual, and (``K_lqr``) the LQR-optimal gain of the weights:
         the closest LQR gain found when no exact inverse exists.
     """
+    check_instance("sys", sys, LinearSystem, error=SynthesisError,
+                   what="a LinearSystem (plant.linearize())")
     import cvxpy as cp
 
     if structure not in ("paper", "full"):

@@ -33,7 +33,7 @@ from ..exceptions import SynthesisError
 from ..labels import plain_labels, strip_unit
 from ..models.linear import LinearSystem
 from ..road import road_roughness
-from ..validation import check_number
+from ..validation import check_instance, check_number
 
 __all__ = [
     "PAPER_SENSORS",
@@ -268,6 +268,8 @@ def kalman(
         For unknown sensors, sensors that see the road directly, bad noise
         levels, an undetectable plant or a failed Riccati solve.
     """
+    check_instance("sys", sys, LinearSystem, error=SynthesisError,
+                   what="a LinearSystem (plant.linearize())")
     W = _positive("process_noise W (m^2/s^2/Hz)", process_noise)
     band = _positive("sensor_bandwidth (Hz)", sensor_bandwidth)
     names, C, D, sigma = _sensor_rows(sys, sensors, sensor_noise)
@@ -335,6 +337,8 @@ def discrete_kalman(
     DiscreteKalmanResult
         In current-estimate form; see the class docstring.
     """
+    check_instance("sys", sys, LinearSystem, error=SynthesisError,
+                   what="a LinearSystem (plant.linearize())")
     T = _positive("period (s)", period)
     W = _positive("process_noise W (m^2/s^2/Hz)", process_noise)
     names, C, D, sigma = _sensor_rows(sys, sensors, sensor_noise)

@@ -39,7 +39,7 @@ import scipy.linalg
 from ..exceptions import SynthesisError
 from ..labels import plain_labels
 from ..models.linear import LinearSystem
-from ..validation import check_number
+from ..validation import check_instance, check_number
 
 __all__ = [
     "LQRResult",
@@ -131,6 +131,8 @@ def output_weights(
         For an unknown output name, a negative or non-finite weight, or
         ``control_weight <= 0``.
     """
+    check_instance("sys", sys, LinearSystem, error=SynthesisError,
+                   what="a LinearSystem (plant.linearize())")
     if not isinstance(weights, Mapping) or not weights:
         raise SynthesisError(
             "weights must be a non-empty mapping {output name: weight >= 0}; got "
@@ -203,6 +205,8 @@ def lqr(
         stabilisable, the weighted state is not detectable, or the Riccati
         solver fails. Each message says what to change.
     """
+    check_instance("sys", sys, LinearSystem, error=SynthesisError,
+                   what="a LinearSystem (plant.linearize())")
     A, B = np.asarray(sys.A, float), np.asarray(sys.B, float)
     n, m = B.shape
     Q = _square("Q", Q, n)
@@ -304,6 +308,8 @@ def paper_lqr(
     -------
     LQRResult
     """
+    check_instance("sys", sys, LinearSystem, error=SynthesisError,
+                   what="a LinearSystem (plant.linearize())")
     Q, R, N = output_weights(
         sys,
         weights=dict(zip(PAPER_OUTPUTS, (q1, q2, q3, q4), strict=True)),

@@ -321,6 +321,17 @@ def search_lqr_weights(
     zero = np.zeros((1, sys.n_states))
     passive = channel_rms(ch, stationary_covariance(sys.A - sys.B @ zero, ch.noise), zero)
     keys = ("body_accel", "suspension_deflection", "dynamic_tire_load")
+    flat = [k for k in keys if not (math.isfinite(passive[k]) and passive[k] > 0)]
+    if flat:
+        # Every score is a ratio to these: a zero (a Lyapunov solution that lost its
+        # positive definiteness to rounding) would divide by zero.
+        poles = np.abs(np.linalg.eigvals(sys.A))
+        raise SynthesisError(
+            f"the passive stationary RMS of {', '.join(flat)} is {passive[flat[0]]!r}, so no "
+            "candidate can be scored against it: the Lyapunov equation is too ill-conditioned "
+            f"for this plant (modes from {poles.min():.3g} to {poles.max():.3g} rad/s); check "
+            "the vehicle parameters (e.g. a tire stiffness orders above the suspension's)"
+        )
     ranked = []
     evaluated = 0
     for lq1 in grid_q1:
