@@ -198,8 +198,10 @@ def _memory_estimate(plant: Any, controller: Any, *, dt: float, duration: float,
     plant grid (3 arrays), the noise and reference per period, the block outputs
     and states, their stacked copy, the held commands and aux, and the result's
     own copies (about ``3 (n_x + n_y) + 2 (n_u + n_aux) + 8`` floats), plus the
-    generated road (3 arrays per road sample). A lower bound: CasADi's work
-    memory and Python objects come on top.
+    generated road (3 arrays per road sample), times 1.5 for the temporaries of
+    numpy and CasADi: the marginal peak RSS measured for 100 s against 400 s of
+    the passive car (1 ms) was 525 B per step against 416 counted, and for 2 s
+    against 8 s of the hydraulic LQR (0.1 ms) 1115 B against 770.
 
     Parameters
     ----------
@@ -222,7 +224,7 @@ def _memory_estimate(plant: Any, controller: Any, *, dt: float, duration: float,
     n_x, n_y = plant.n_states, len(plant.output_names)
     n_u, n_aux = len(controller.command_names), len(controller.aux_names)
     per_step = 8.0 * (3 * (n_x + n_y) + 2 * (n_u + n_aux) + 8)
-    return duration / dt * per_step + duration / road_dt * 8.0 * 3
+    return 1.5 * (duration / dt * per_step + duration / road_dt * 8.0 * 3)
 
 
 def _check_memory(need: float, what: str) -> None:
@@ -502,8 +504,9 @@ def _cmd_bound(args: argparse.Namespace) -> int:
 
     road_name, seed, road_dt, duration = _road_for(args, sim_dt=1e-3)
     if duration is not None:
-        # the road, and the NLP: ~1.5 kB per 1 ms step (IPOPT's KKT system, measured)
-        _check_memory(duration / road_dt * 24.0 + duration / 1e-3 * 1.5e3,
+        # the road, and the NLP: 16 kB per 1 ms step, the marginal peak RSS of
+        # `bound --duration 5` (238 MB) against `--duration 20` (476 MB)
+        _check_memory(duration / road_dt * 24.0 + duration / 1e-3 * 16e3,
                       f"a {duration:g} s optimal bound")
     road = _make_road(args, road_name, seed, road_dt, duration)
     bound, scores = design_scores(road, duration=road.duration)

@@ -19,9 +19,12 @@ stops).
   failing vehicle is an ``xfail`` below.
 * Batches give the same numbers serially and on a thread pool.
 
-Examples are derandomised (the same cases on every run) and few; the default
-suite runs the fast properties in about 10 s on two cores, the design-stability
-property (an LQR weight search per vehicle, ~2.5 s each) is marked slow.
+Examples are derandomised (the same cases on every run) and few (12 per property,
+3 batches). Measured with ``pytest tests/test_properties.py --durations=0`` on a
+loaded two-core machine: the default properties take 11.5 s of test time (5.4 s
+of it the batch test, whose LQR weight search runs once), the design-stability
+property, one LQR weight search per vehicle (2-4 s each), 15-30 s for its 8
+vehicles: it is marked slow.
 """
 
 from __future__ import annotations
