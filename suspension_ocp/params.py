@@ -13,16 +13,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any, ClassVar, Self
 
+import numpy as np
 import tomli_w
 
 from .exceptions import ParameterError
+from .outputs import check_output_file
 
 __all__ = [
     "GRAVITY",
+    "MAX_TOML_BYTES",
     "DEFAULT_FORCE_AUTHORITY",
     "ParamsBase",
     "VehicleParams",
@@ -51,6 +56,11 @@ force bound of the tuning (:meth:`~suspension_ocp.synthesis.h2.RMSBounds.paper`)
 """
 
 
+MAX_TOML_BYTES = 1 << 20
+"""Largest parameter file :func:`load_toml` reads (bytes): a few hundred bytes are
+typical, and a bound keeps a wrong path (a device, a data file) from being read."""
+
+
 def quantity(
     unit: str,
     source: str,
@@ -58,6 +68,7 @@ def quantity(
     minimum: float | None = 0.0,
     strict: bool = True,
     maximum: float | None = None,
+    default: float | None = None,
 ) -> Any:
     """Declare a physical dataclass field with its unit, source and valid range.
 
@@ -72,8 +83,13 @@ def quantity(
         Bounds of the valid range; ``None`` means unbounded.
     strict : bool
         If True the minimum is excluded (``> minimum``), else included.
+    default : float or None
+        Default value of a field added after the paper's (so that constructions
+        naming only the paper's fields keep working); None: required.
     """
+    extra = {} if default is None else {"default": default}
     return dataclasses.field(
+        **extra,
         metadata={
             "unit": unit,
             "source": source,
@@ -109,9 +125,13 @@ class ParamsBase:
             if "unit" not in meta:
                 continue
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            # numpy scalars are numbers too (np.int64 from an array, np.float64 from a sum).
+            if isinstance(value, (bool, np.bool_)) or not isinstance(
+                value, (int, float, np.integer, np.floating)
+            ):
                 raise ParameterError(
-                    f"{f.name} must be a number in {meta['unit']}; got {value!r}"
+                    f"{f.name} must be a number in {meta['unit']}; got "
+                    f"{type(value).__name__} {value!r}"
                 )
             value = float(value)
             object.__setattr__(self, f.name, value)
@@ -224,13 +244,32 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     Raises
     ------
     ParameterError
-        If the file is missing, is not valid TOML, or has unknown tables.
+        If the file is missing, is not a regular file of at most
+        :data:`MAX_TOML_BYTES` (``/dev/zero`` would never end), is not UTF-8,
+        is not valid TOML, or has unknown tables.
     """
+    if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
+        raise ParameterError(f"path must be a str or os.PathLike naming a TOML file; got "
+                             f"{type(path).__name__} {path!r}")
     path = Path(path)
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+        raise ParameterError(f"parameter file {path} is {kind}; pass a TOML file "
+                             "(`suspension-ocp params --write FILE` writes one)")
+    if info.st_size > MAX_TOML_BYTES:
+        raise ParameterError(f"parameter file {path} has {info.st_size} bytes, more than a "
+                             f"parameter file's {MAX_TOML_BYTES}; is it the right file?")
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"parameter file {path} is not UTF-8 text (byte {exc.start}); "
+                             "TOML files are UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -251,7 +290,7 @@ def write_toml(path: str | Path, *params: ParamsBase) -> Path:
     Parameters
     ----------
     path : str or Path
-        Output file (overwritten).
+        Output file (overwritten; missing parent folders are created).
     *params : ParamsBase
         The parameter sets, each written as its ``toml_table``.
 
@@ -259,8 +298,20 @@ def write_toml(path: str | Path, *params: ParamsBase) -> Path:
     -------
     Path
         The path written.
+
+    Raises
+    ------
+    ParameterError
+        If an entry of ``params`` is not a parameter set.
+    OutputError
+        If ``path`` cannot be written (:func:`~suspension_ocp.outputs.check_output_file`).
     """
-    path = Path(path)
+    path = check_output_file("path", path)
+    for i, p in enumerate(params):
+        if not isinstance(p, ParamsBase):
+            raise ParameterError(f"params[{i}] must be a parameter set (VehicleParams, "
+                                 f"ActuatorParams, ...); got {type(p).__name__} {p!r}")
+    path.parent.mkdir(parents=True, exist_ok=True)
     chunks = []
     for p in params:
         body = tomli_w.dumps({p.toml_table: p.to_dict()})
@@ -329,7 +380,24 @@ class VehicleParams(ParamsBase):
     tire_damping : float
         c_t, tire vertical damping (N s/m), >= 0.
     travel_limit : float
-        Allowed suspension travel either way from static equilibrium (m).
+        Allowed suspension travel either way from static equilibrium (m); the
+        clearance of the bump stops.
+    bump_stop_stiffness : float
+        k_b, stiffness of each elastic bump stop once fully engaged (N/m); the
+        stops sit at +/- ``travel_limit`` (jounce bumper and rebound stop, the
+        same law, :mod:`suspension_ocp.models.stops`).
+    bump_stop_damping : float
+        c_b, damping of each bump stop at full engagement (N s/m), >= 0.
+    bump_stop_engagement : float
+        delta_e, compression over which a stop's stiffness rises from 0 to k_b
+        (m): the progressive engagement of the bumper.
+
+    Notes
+    -----
+    The bump-stop defaults are sized for the paper's vehicle; scale them with
+    another vehicle (a stop of about 6 k_s with a damping ratio near 0.1 keeps
+    the same character), since the stop's mode must also be resolved by the
+    integration step.
     """
 
     toml_table: ClassVar[str] = "vehicle"
@@ -341,10 +409,31 @@ class VehicleParams(ParamsBase):
     tire_stiffness: float = quantity("N/m", _T4 + ": k_t = 1.96e6 (printed kN/m)")
     tire_damping: float = quantity("N s/m", _T4 + ": c_t = 7.0e3", strict=False)
     travel_limit: float = quantity("m", "paper, section 3.2 assumption (2): +/-110 mm")
+    bump_stop_stiffness: float = quantity(
+        "N/m",
+        "documented default, 3.5e7 = 6 k_s: a polyurethane bumper several times stiffer than "
+        "the spring it backs up, sized to stop the body-wheel approach of the paper's bump "
+        "(3.56 m/s on the reduced mass 425 kg: 2.69 kJ) within the 15 mm between the travel "
+        "limit and the cylinder's end cap (it stores 2.76 kJ at 15 mm)",
+        default=3.5e7,
+    )
+    bump_stop_damping: float = quantity(
+        "N s/m",
+        "documented default, 2.5e4: damping ratio 0.10 of the stop mode (425 kg on 3.5e7 N/m; "
+        "restitution about 0.73), a polyurethane bumper's loss factor of 0.1-0.3",
+        strict=False,
+        default=2.5e4,
+    )
+    bump_stop_engagement: float = quantity(
+        "m",
+        "documented default, 5 mm: the stiffness builds up over the first third of the 15 mm "
+        "cushion, as a bumper's contact area grows when it is compressed",
+        default=5e-3,
+    )
 
     @classmethod
     def paper(cls) -> VehicleParams:
-        """The paper's vehicle (Table 4) and travel limit (+/-110 mm)."""
+        """The paper's vehicle (Table 4), travel limit (+/-110 mm) and the default bump stops."""
         return cls(
             sprung_mass=5580.0,
             unsprung_mass=460.0,
@@ -353,6 +442,9 @@ class VehicleParams(ParamsBase):
             tire_stiffness=1.96e6,
             tire_damping=7.0e3,
             travel_limit=0.110,
+            bump_stop_stiffness=3.5e7,
+            bump_stop_damping=2.5e4,
+            bump_stop_engagement=5e-3,
         )
 
     @classmethod

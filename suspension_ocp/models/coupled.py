@@ -42,8 +42,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..exceptions import SimulationError
+from ..exceptions import ParameterError, SimulationError
 from ..params import VehicleParams
+from ..validation import check_instance
 from .hydraulic.chamber import (
     check_valve_margin,
     hydraulic_expressions,
@@ -52,7 +53,12 @@ from .hydraulic.chamber import (
 )
 from .hydraulic.params import ActuatorParams
 from .plant import Plant
-from .quarter_car import QUARTER_CAR_OUTPUTS, QUARTER_CAR_STATES, quarter_car_expressions
+from .quarter_car import (
+    QUARTER_CAR_OUTPUTS,
+    QUARTER_CAR_STATES,
+    check_tire,
+    quarter_car_expressions,
+)
 
 __all__ = [
     "HYDRAULIC_STATES",
@@ -82,10 +88,13 @@ HYDRAULIC_OUTPUTS = QUARTER_CAR_OUTPUTS + (
     "spool_position [m]",
     "piston_velocity [m/s]",
     "check_valve_flow [m^3/s]",
+    "end_stop_force [N]",
 )
 """Outputs: QUARTER_CAR_OUTPUTS first (``actuator_force`` is the increment F on the
-masses), then A1 p_1 - A2 p_2, p_L, p_1, p_2, x_v, v_p and the total relief plus
-make-up flow (nonzero only when a chamber leaves [p_o, p_s])."""
+masses, ``bump_stop_force`` the vehicle's bump stops), then A1 p_1 - A2 p_2, p_L, p_1,
+p_2, x_v, v_p, the total relief plus make-up flow (nonzero only when a chamber
+leaves [p_o, p_s]) and the end caps' contact force F_e (nonzero only beyond the
+stroke, and part of ``actuator_force``)."""
 
 
 def hydraulic_quarter_car(
@@ -113,8 +122,11 @@ def hydraulic_quarter_car(
         :data:`HYDRAULIC_OUTPUTS`; ``params`` holds ``vehicle``, ``actuator`` and
         ``operating_point``.
     """
-    vehicle = VehicleParams.paper() if vehicle is None else vehicle
-    actuator = ActuatorParams.paper() if actuator is None else actuator
+    vehicle = check_instance("vehicle", vehicle, VehicleParams, optional=True,
+                             error=ParameterError) or VehicleParams.paper()
+    actuator = check_instance("actuator", actuator, ActuatorParams, optional=True,
+                              error=ParameterError) or ActuatorParams.paper()
+    check_tire(tire)
     op = operating_point(vehicle, actuator)
     x = ca.SX.sym("x", len(HYDRAULIC_STATES))
     u = ca.SX.sym("u", 1)
@@ -136,6 +148,7 @@ def hydraulic_quarter_car(
         x[4],
         v_p,
         check_flow,
+        hyd.end_stop_force,
     )
     x_eq = np.zeros(len(HYDRAULIC_STATES))
     x_eq[4:] = (op.spool_position, op.chamber_pressure_1, op.chamber_pressure_2)
@@ -160,11 +173,15 @@ def hydraulic_quarter_car(
             "flow, laminar orifice core, relief/make-up check valves: none in the paper",
             "m_t is part of Table 4's m_u (not added); parameters the paper omits are "
             "documented defaults of ActuatorParams",
+            "bump stops at +/- travel_limit (VehicleParams.bump_stop_*) and elastic end caps "
+            "at +/- stroke/2 (ActuatorParams.end_stop_*): zero inside, none in the paper",
         ),
     )
 
 
 def _actuator_of(plant: Plant) -> ActuatorParams:
+    check_instance("plant", plant, Plant, error=SimulationError,
+                   what="a Plant from hydraulic_quarter_car()")
     act = plant.params.get("actuator") if plant.params else None
     if not isinstance(act, ActuatorParams) or plant.n_states != len(HYDRAULIC_STATES):
         raise SimulationError(

@@ -14,6 +14,7 @@ from ..comfort import body_comfort_metrics
 from ..exceptions import SimulationError
 from ..labels import is_saturation_flag, plain_labels, strip_unit
 from ..metrics import suspension_metrics
+from ..outputs import check_output_file
 
 __all__ = ["SimulationResult"]
 
@@ -125,7 +126,9 @@ class SimulationResult:
         load and step come from :attr:`metadata` (``travel_limit_m``,
         ``static_wheel_load_N``, ``dt_s``, written by ``simulate``). A controller
         without ``saturated [-]`` flags never saturates: its saturation
-        fraction and time are 0.
+        fraction and time are 0. The peak bump-stop and end-stop forces are
+        given when the plant has those outputs (results saved before the stops
+        were modelled have not).
 
         The ISO 2631-1 comfort keys (``rms_weighted_body_accel``,
         ``vdv_body_accel``, ``mtvv_body_accel``, ``crest_factor_body_accel``,
@@ -163,6 +166,8 @@ class SimulationResult:
         m = self.metadata
         sat = self._saturation()
         accel = self.signal("body_accel")
+        stops = {k: self.signal(k)[mask] if self.has_signal(k) else None
+                 for k in ("bump_stop_force", "end_stop_force")}
         return suspension_metrics(
             body_accel=accel[mask],
             suspension_deflection=self.signal("suspension_deflection")[mask],
@@ -172,6 +177,7 @@ class SimulationResult:
             actuator_force=self.actuator_force()[mask],
             saturated=np.zeros(self.time.size)[mask] if sat is None else sat[mask],
             dt=m["dt_s"],
+            **stops,
         ) | body_comfort_metrics(accel, m["dt_s"], select=mask)
 
     def _window_mask(self, window: Any) -> np.ndarray:
@@ -224,16 +230,26 @@ class SimulationResult:
         Parameters
         ----------
         path : str or Path
-            Destination; the suffix ``.npz`` is added if missing.
+            Destination ending in ``.npz``; a name without a suffix gets
+            ``.npz`` appended (as :func:`numpy.savez` does). Missing parent
+            folders are created.
 
         Returns
         -------
         Path
             The file written.
+
+        Raises
+        ------
+        OutputError
+            If ``path`` has another suffix (``out.txt`` is not silently written
+            as ``out.npz``) or cannot be written.
         """
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_suffix(".npz")
+        path = check_output_file("path", path)
+        if path.suffix == "":
+            path = path.with_name(path.name + ".npz")
+        path = check_output_file("path", path, suffixes=(".npz",))
+        path.parent.mkdir(parents=True, exist_ok=True)
         meta = {
             "metrics": dict(self.metrics),
             "metadata": dict(self.metadata),
