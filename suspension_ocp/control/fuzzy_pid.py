@@ -7,7 +7,8 @@ Tables 1-3 (:mod:`.fuzzy`)::
 
     e_q  = k_e  e                  quantised error (universe units)
     ec_q = k_ec de/dt              quantised error rate
-    dKp, dKi, dKd = fuzzy(e_q, ec_q)
+    dKp, dKi, dKd = fuzzy(e_q, ec_q)   Tables 1-3: the engine's surface, interpolated
+                                   (default) or inferred every sample (engine="mamdani")
     K = K0 + dK q                  (41), for K = Kp, Ki, Kd
 
 Discrete law (period ``T``), explicit state ``xc = [I, e_prev, d]``::
@@ -57,8 +58,10 @@ from .fuzzy import (
     as_rule_base,
     mamdani_function,
 )
+from .fuzzy_surface import DEFAULT_SURFACE_POINTS, mamdani_surface
 
 __all__ = [
+    "FUZZY_ENGINES",
     "FuzzyPIDGains",
     "FUZZY_PID_STATES",
     "FUZZY_PID_AUX",
@@ -68,6 +71,14 @@ __all__ = [
 
 FUZZY_PID_STATES = ("integral_error [m s]", "previous_error [m]", "error_rate [m/s]")
 """Controller state: integral of e, e at the previous sample, filtered de/dt."""
+
+FUZZY_ENGINES = ("interpolant", "mamdani")
+"""How the rule bases are evaluated in the step: ``"interpolant"`` (default), the
+engine tabulated once and interpolated bilinearly
+(:func:`~suspension_ocp.control.fuzzy_surface.mamdani_surface`: a dozen operations a
+sample), or ``"mamdani"``, the full max-min inference and centroid (43) every sample
+(:func:`~suspension_ocp.control.fuzzy.mamdani_function`, 2 239 operations): the
+reference the interpolant is tested against."""
 
 FUZZY_PID_AUX = ("Kp [N/m]", "Ki [N/(m s)]", "Kd [N s/m]", SATURATED)
 """Logged signals: the gains (41) in use and the saturation flag (1 when limited)."""
@@ -199,6 +210,20 @@ def _rule_bases(rule_bases: Sequence[RuleBase | str | Path] | None) -> list[Rule
     return rbs
 
 
+def _engine(rbs: list[RuleBase], engine: Any, n_output_points: int,
+            surface_points: int) -> ca.Function:
+    """The rule evaluation of the step: the tabulated surface or the full engine."""
+    if not isinstance(engine, str) or engine not in FUZZY_ENGINES:
+        raise ControllerError(
+            f"engine must be one of {', '.join(map(repr, FUZZY_ENGINES))} (the tabulated "
+            f"surface, or the full Mamdani inference as the reference); got {engine!r}"
+        )
+    if engine == "interpolant":
+        return mamdani_surface(rbs, n_output_points=n_output_points, grid_points=surface_points,
+                               name="fuzzy_pid_rules")
+    return mamdani_function(rbs, n_output_points=n_output_points, name="fuzzy_pid_rules")
+
+
 def _check_gains(gains: Any) -> FuzzyPIDGains:
     if not isinstance(gains, FuzzyPIDGains):
         raise ControllerError(
@@ -243,6 +268,8 @@ def fuzzy_pid_step(
     period: float,
     rule_bases: Sequence[RuleBase | str | Path] | None = None,
     n_output_points: int = DEFAULT_OUTPUT_POINTS,
+    engine: str = "interpolant",
+    surface_points: int = DEFAULT_SURFACE_POINTS,
 ) -> ca.Function:
     """The discrete fuzzy PID (39)-(41) as one CasADi SX Function.
 
@@ -262,6 +289,10 @@ def fuzzy_pid_step(
         Rule bases for ``(dKp, dKi, dKd)``; default the paper's Tables 1-3.
     n_output_points : int
         Output grid of the centroid (43).
+    engine : str
+        ``"interpolant"`` (default) or ``"mamdani"``, see :data:`FUZZY_ENGINES`.
+    surface_points : int
+        Grid points per input of the interpolated surface (``engine="interpolant"``).
 
     Returns
     -------
@@ -269,11 +300,10 @@ def fuzzy_pid_step(
     """
     gains = _check_gains(gains)
     period = check_period(period)
-    engine = mamdani_function(_rule_bases(rule_bases), n_output_points=n_output_points,
-                              name="fuzzy_pid_rules")
+    rules = _engine(_rule_bases(rule_bases), engine, n_output_points, surface_points)
     x = ca.SX.sym("state", len(FUZZY_PID_STATES))
     e = ca.SX.sym("e")
-    x_next, force, k, _ = _step_expressions(gains, period, engine, x, e)
+    x_next, force, k, _ = _step_expressions(gains, period, rules, x, e)
     return ca.Function(
         "fuzzy_pid_step", [x, e], [x_next, force, k], ["state", "e"],
         ["state_next", "force", "gains"],
@@ -288,6 +318,8 @@ def fuzzy_pid(
     measured: str = "body_displacement",
     rule_bases: Sequence[RuleBase | str | Path] | None = None,
     n_output_points: int = DEFAULT_OUTPUT_POINTS,
+    engine: str = "interpolant",
+    surface_points: int = DEFAULT_SURFACE_POINTS,
 ) -> Controller:
     """Fuzzy PID position controller following the interface of :mod:`.base`.
 
@@ -310,6 +342,15 @@ def fuzzy_pid(
         Default the paper's Tables 1-3.
     n_output_points : int
         Output grid of the centroid (43).
+    engine : str
+        How the rule bases are evaluated: ``"interpolant"`` (default, the
+        engine tabulated on a grid and interpolated bilinearly) or
+        ``"mamdani"`` (the full inference every sample, the reference); see
+        :data:`FUZZY_ENGINES`. Recorded in ``settings["engine"]``.
+    surface_points : int
+        Grid points per input of the interpolated surface, default
+        :data:`~suspension_ocp.control.fuzzy_surface.DEFAULT_SURFACE_POINTS`
+        (ignored by ``engine="mamdani"``).
 
     Returns
     -------
@@ -332,12 +373,12 @@ def fuzzy_pid(
         )
     base = strip_unit(label)
     rbs = _rule_bases(rule_bases)
-    engine = mamdani_function(rbs, n_output_points=n_output_points, name="fuzzy_pid_rules")
+    rules = _engine(rbs, engine, n_output_points, surface_points)
     xc = ca.SX.sym("xc", len(FUZZY_PID_STATES))
     y = ca.SX.sym("y", len(plant.output_names))
     r = ca.SX.sym("r", 1)
     e = r[0] - y[idx]
-    x_next, force, k, saturated = _step_expressions(gains, period, engine, xc, e)
+    x_next, force, k, saturated = _step_expressions(gains, period, rules, xc, e)
     if len(plant.input_names) == 1 and plant.input_names[0].endswith("[N]"):
         command_names = tuple(plant.input_names)
     else:
@@ -362,6 +403,8 @@ def fuzzy_pid(
             "measured": label,
             "rule_bases": {rb.name: [list(row) for row in rb.labels] for rb in rbs},
             "n_output_points": int(n_output_points),
+            "engine": engine,
+            **({"surface_points": int(surface_points)} if engine == "interpolant" else {}),
             "anti_windup": "conditional integration",
         },
         y_op=plant.y_eq,
