@@ -295,17 +295,21 @@ def test_rollout_function_is_one_differentiable_graph(plant):
 
 
 def test_compiled_rollout_matches_the_interpreted_one(plant):
-    """compile=True runs the same graph as C: identical trajectories to round-off."""
+    """compile=True runs the same graph as C: the virtual machine's trajectories."""
     from suspension_ocp.studies.designs import build_design
 
     d = build_design("lqr", ideal_force=True)
     road = bump_road(speed=10.0, duration=2.0, dt=1e-3)
-    vm = simulate(d.plant, d.controller, road, dt=d.dt)
+    vm = simulate(d.plant, d.controller, road, dt=d.dt, compile=False)
     c = simulate(d.plant, d.controller, road, dt=d.dt, compile=True)
-    assert c.metadata["compiled"] is True
-    # Same operations in another order of evaluation: 1e-9 of the signal's peak.
+    auto = simulate(d.plant, d.controller, road, dt=d.dt)  # the default: "auto"
+    assert vm.metadata["compiled"] is False
+    assert c.metadata["compiled"] is True and auto.metadata["compiled"] is True
+    # The generated C performs the virtual machine's operations in its order, with
+    # -O2 (no fast-math contraction): equal to rounding, 1e-12 of the signal's peak.
     scale = np.max(np.abs(vm.outputs), axis=0) + 1e-30
-    assert np.max(np.abs(c.outputs - vm.outputs) / scale) < 1e-9
+    assert np.max(np.abs(c.outputs - vm.outputs) / scale) < 1e-12
+    np.testing.assert_array_equal(auto.outputs, c.outputs)
 
 
 def test_compile_without_a_c_compiler_is_a_clear_error(tmp_path):

@@ -44,11 +44,11 @@ from ..models.plant import Plant
 from ..road import RoadProfile
 from ..validation import check_number
 from ..version import __version__
+from .compile import check_compile, compiled_function, will_compile
 from .result import SimulationResult
 
 __all__ = [
     "simulate", "closed_loop_step", "rk4_step", "rollout_function", "BLOCK_PERIODS",
-    "JIT_OPTIONS",
 ]
 
 _CACHE: OrderedDict[tuple, tuple] = OrderedDict()
@@ -87,12 +87,8 @@ def rk4_step(plant: Plant, dt: float) -> ca.Function:
     return ca.Function("rk4", [x, u, z], [x_next], ["x", "u", "z"], ["x_next"])
 
 
-JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
-"""CasADi options of a step compiled to C (:func:`closed_loop_step` with ``compile=True``)."""
-
-
 def closed_loop_step(
-    plant: Plant, controller: Controller, dt: float, n_sub: int, *, compile: bool = False
+    plant: Plant, controller: Controller, dt: float, n_sub: int, *, compile: bool | str = False
 ) -> ca.Function:
     """The closed loop over one controller period, as one CasADi Function.
 
@@ -101,8 +97,9 @@ def closed_loop_step(
     ``noise`` (n_y) added to the measurement the controller reads; outputs
     ``(xp_next, xc_next, u, Y, X, aux)`` with ``Y``, ``X`` of shape
     (n, n_sub): outputs and states at each plant step start. With
-    ``compile=True`` the Function is generated as C and compiled by the
-    system's C compiler (CasADi JIT, :data:`JIT_OPTIONS`).
+    ``compile=True`` (or ``"auto"`` where a C compiler exists) the Function
+    is generated as C and compiled once into the private cache of
+    :mod:`~suspension_ocp.sim.compile`.
 
     Parameters
     ----------
@@ -114,26 +111,16 @@ def closed_loop_step(
         Plant step (s).
     n_sub : int
         Plant steps per controller period.
-    compile : bool
-        Compile the Function to C.
+    compile : bool or str
+        ``True``, ``False`` or ``"auto"``, see
+        :func:`~suspension_ocp.sim.compile.compiled_function`.
 
     Returns
     -------
     casadi.Function
     """
     args = _period_graph(plant, controller, rk4_step(plant, dt), n_sub)
-    if not compile:
-        return ca.Function(*args)
-    try:
-        fun = ca.Function(*args, JIT_OPTIONS)
-        fun(*[ca.DM.zeros(fun.sparsity_in(i)) for i in range(fun.n_in())])
-    except RuntimeError as exc:
-        raise SimulationError(
-            "compile=True needs a C compiler: CasADi's 'shell' JIT plugin calls gcc, which "
-            "must be on PATH (or use compile=False); compilation failed: "
-            f"{str(exc).splitlines()[-1][:200]}"
-        ) from None
-    return fun
+    return compiled_function(ca.Function(*args), compile=compile)
 
 
 def _period_graph(
@@ -197,8 +184,8 @@ def rollout_function(
         Plant steps per controller period.
     n_periods : int
         Controller periods of the roll-out.
-    compile : bool
-        Compile the period step to C.
+    compile : bool or str
+        Compile the period step to C (``True``, ``False`` or ``"auto"``).
 
     Returns
     -------
@@ -213,7 +200,7 @@ BLOCK_PERIODS = 1000
 
 
 def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int,
-           compile: bool) -> ca.Function:
+           compile: bool | str) -> ca.Function:
     """The roll-out Function of one block, built once per process and reused.
 
     Keyed by the identity of ``plant`` and ``controller`` (kept alive by the
@@ -499,7 +486,7 @@ def simulate(
     reference: Any = None,
     sensor_noise: Mapping[str, float] | None = None,
     rng: np.random.Generator | None = None,
-    compile: bool = False,
+    compile: bool | str = "auto",
 ) -> SimulationResult:
     """Simulate ``controller`` on ``plant`` over ``road``.
 
@@ -533,11 +520,15 @@ def simulate(
         (the plant and the logged outputs stay noiseless).
     rng : numpy.random.Generator, optional
         Source of the noise; required with ``sensor_noise``.
-    compile : bool
-        Compile the closed-loop step to C first (CasADi JIT; needs a C
-        compiler). Costs a few seconds once per plant/controller pair and
-        process, then runs about 4 times faster (``benchmarks/compile.py``):
-        worth it for batches of runs on one design.
+    compile : bool or str
+        ``"auto"`` (default): the closed-loop step is generated as C and
+        compiled where a C compiler exists, once, into a private per-user
+        cache that later calls and processes reuse (one line on stderr says
+        so the first time; a few seconds for the hydraulic designs), and the
+        CasADi virtual machine runs it otherwise, with a one-line note.
+        ``True``: compile, or raise if there is no compiler. ``False``: never
+        compile. The compiled step gives the virtual machine's results; see
+        :mod:`~suspension_ocp.sim.compile` and ``docs/performance.md``.
 
     Returns
     -------
@@ -551,17 +542,19 @@ def simulate(
         If ``controller`` was built for another plant.
     SimulationError
         For a ``road`` that is not a ``RoadProfile``, a bad step, duration,
-        ``x0``, ``reference`` or noise request, or a failed integration.
+        ``x0``, ``reference``, noise request or ``compile`` option, a failed
+        compilation, or a failed integration.
     """
+    compile = check_compile(compile)
     dt = _check_number("dt", dt, "seconds")
     n_sub = _check_pair(plant, controller, dt)
     grid = _sample_road(road, dt, controller.period, n_sub, duration)
     xp0 = _initial_state(plant, x0)
     R = _reference_matrix(controller, reference, grid.n_ctrl)
     inputs = _block_inputs(plant, grid, R, n_sub, sensor_noise, rng)
-    fun = _block(plant, controller, dt, n_sub, inputs.block, bool(compile))
+    fun = _block(plant, controller, dt, n_sub, inputs.block, compile)
     chunks, wall = _roll_out(fun, inputs, n_sub, (xp0, controller.x0, plant.u_eq))
     signals = _assemble(chunks, plant, controller, grid.n_ctrl, n_sub, inputs.block, dt)
     metadata = _metadata(plant, controller, road, dt=dt, duration=grid.n_ctrl * n_sub * dt,
-                         wall=wall, compile=compile, sensor_noise=sensor_noise)
+                         wall=wall, compile=will_compile(compile), sensor_noise=sensor_noise)
     return _result(plant, controller, grid, signals, metadata)
