@@ -40,6 +40,7 @@ from .params import VehicleParams
 from .road.iso8608 import iso8608_road
 from .road.measured import measured_road
 from .road.profile import RoadProfile, bump_road, flat_road
+from .sim.batch import simulate_batch
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
 from .studies.designs import Design, build_design, design_names
@@ -102,6 +103,7 @@ __all__ = [
     "robust_margins",
     # simulation and designs
     "simulate",
+    "simulate_batch",
     "SimulationResult",
     "Design",
     "build_design",

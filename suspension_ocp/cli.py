@@ -132,7 +132,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .studies.paper import run_paper_study
 
-    run_paper_study(Path(args.out), fast=args.fast, progress=True)
+    run_paper_study(Path(args.out), fast=args.fast, progress=True, jobs=args.jobs)
     return 0
 
 
@@ -394,6 +394,9 @@ def _build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="run the paper's study and write results/")
     rep.add_argument("--out", default="results", help="output folder")
     rep.add_argument("--fast", action="store_true", help="short records (for CI smoke runs)")
+    rep.add_argument("--jobs", type=int, default=1,
+                     help="worker processes for the runs (default 1: this process); the "
+                          "files do not depend on it")
     rep.set_defaults(func=_cmd_reproduce)
     return parser
 

@@ -41,10 +41,44 @@ def test_payload_changes_the_plant_not_the_controller():
         > heavy.metrics["peak_body_accel"]
 
 
-def test_grid_rejects_unknown_fields_and_missing_design():
-    with pytest.raises(SimulationError, match="valid fields are"):
+def test_grid_rejects_unknown_fields_strings_and_missing_design():
+    with pytest.raises(TypeError, match="payload"):
         grid(design=["lqr"], payload=[1.0])
     with pytest.raises(SimulationError, match="design"):
         grid(seed=[0])
-    assert len(grid(design=["lqr", "fpl"], seed=range(3))) == 6
-    assert Case("lqr").speed == 10.0
+    with pytest.raises(SimulationError, match="design must be an iterable"):
+        grid(design="lqr")  # would otherwise run designs "l", "q" and "r"
+    with pytest.raises(SimulationError, match="speed must be an iterable"):
+        grid(design=["lqr"], speed=10.0)
+    cases = grid(design=["lqr", "fpl"], seed=range(3))
+    assert [(c.design, c.seed) for c in cases] == [
+        ("lqr", 0), ("lqr", 1), ("lqr", 2), ("fpl", 0), ("fpl", 1), ("fpl", 2)]
+    # the defaults of every axis are the Case defaults
+    assert cases[0] == Case("lqr") and Case("lqr").speed == 10.0
+
+
+def test_grid_axes_are_the_case_fields():
+    import dataclasses
+    import inspect
+
+    params = inspect.signature(grid).parameters
+    assert list(params) == [f.name for f in dataclasses.fields(Case)]
+    assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in params.values())
+    for f in dataclasses.fields(Case)[1:]:
+        assert tuple(params[f.name].default) == (f.default,), f.name
+
+
+@pytest.mark.slow  # starting the cluster and its two worker processes: 6-7 s
+def test_dask_local_cluster_gives_the_serial_numbers():
+    distributed = pytest.importorskip("dask.distributed")
+    # passive cases only: each worker process would otherwise run the LQR weight search
+    cases = grid(design=["passive"], seed=[0, 1, 2], duration=[2.0], ideal_force=[True],
+                 road=["iso-c", "bump"])
+    serial = run_batch(cases, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        parallel = run_batch(cases, executor=client.get_executor(), progress=False)
+    assert [r.case for r in parallel] == cases
+    assert [r.metrics for r in parallel] == [r.metrics for r in serial]
+    assert len({r.metrics["rms_body_accel"] for r in serial[:3]}) == 3  # seeds differ

@@ -28,7 +28,8 @@ PAPER_PS_ACCEL_C, PAPER_FPL_ACCEL_C = 0.5273, 0.3028
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
     returned = run_paper_study(out / "a", fast=True, progress=False)
-    run_paper_study(out / "b", fast=True, progress=False)
+    # the second run on two worker processes: the files must not depend on it
+    run_paper_study(out / "b", fast=True, progress=False, jobs=2)
     rows = list(csv.DictReader(open(out / "a" / "table5.csv", encoding="utf-8")))
     meta = json.loads((out / "a" / "metrics.json").read_text(encoding="utf-8"))
     return out, returned, rows, meta
@@ -91,3 +92,16 @@ def test_travel_stays_within_the_paper_limit(study, road):
         assert 0 < float(r["max_travel"]) <= TRAVEL_LIMIT, r["controller"]
         assert r["travel_ok"] == "True"
     assert meta["settings"]["duration"] == 2.0  # fast mode, as the README says
+
+
+def test_jobs_must_be_a_positive_integer_and_the_cli_says_so_in_one_line(tmp_path, capsys):
+    from suspension_ocp.cli import main
+    from suspension_ocp.exceptions import SimulationError
+
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(SimulationError, match="jobs must be an integer >= 1"):
+            run_paper_study(tmp_path / "never", jobs=bad)
+    assert not (tmp_path / "never").exists()  # refused before any work or file
+    assert main(["reproduce", "--out", str(tmp_path / "cli"), "--jobs", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "jobs must be an integer >= 1" in err

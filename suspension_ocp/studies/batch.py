@@ -67,14 +67,33 @@ class Case:
 
 @dataclasses.dataclass(frozen=True)
 class CaseResult:
-    """A case and its metrics (see :data:`~suspension_ocp.metrics.METRIC_UNITS`)."""
+    """A case and the metrics of its run.
+
+    Attributes
+    ----------
+    case : Case
+        The case that ran.
+    metrics : dict
+        The run's :attr:`~suspension_ocp.sim.result.SimulationResult.metrics`
+        (names and units in :data:`~suspension_ocp.metrics.METRIC_UNITS`).
+    """
 
     case: Case
     metrics: dict[str, Any]
 
 
 def run_case(case: Case) -> CaseResult:
-    """Build the case's design, generate its road and simulate it."""
+    """Build the case's design, generate its road and simulate it.
+
+    Parameters
+    ----------
+    case : Case
+        What to run.
+
+    Returns
+    -------
+    CaseResult
+    """
     nominal = case.vehicle or VehicleParams.paper()
     if not case.sprung_mass_factor > 0:
         raise SimulationError(
@@ -102,13 +121,26 @@ def run_batch(
 ) -> list[CaseResult]:
     """Run cases, in order, serially or on ``executor``; results keep the case order.
 
+    Cases are plain data and every case builds its design where it runs, so
+    any ``concurrent.futures.Executor`` serves: a ``ProcessPoolExecutor``
+    across cores, or ``dask.distributed.Client(...).get_executor()`` across a
+    cluster. The compiled closed-loop steps are shared through the on-disk
+    cache of :mod:`~suspension_ocp.sim.compile`, so each design compiles once
+    per machine, not once per worker.
+
     Parameters
     ----------
     cases : sequence of Case
+        What to run, e.g. from :func:`grid`.
     executor : concurrent.futures.Executor, optional
         E.g. ``ProcessPoolExecutor(max_workers=2)``; None runs in this process.
     progress : bool
         Show the finished cases on stderr (:class:`~suspension_ocp.progress.Progress`).
+
+    Returns
+    -------
+    list of CaseResult
+        One per case, in the order of ``cases``.
     """
     cases = list(cases)
     bar = Progress("batch", len(cases), enabled=progress)
@@ -126,21 +158,72 @@ def run_batch(
     return out
 
 
-def grid(**axes: Iterable[Any]) -> list[Case]:
-    """Every combination of the given :class:`Case` fields, e.g. ``grid(design=[...], seed=[...])``.
+def grid(
+    *,
+    design: Iterable[str] | None = None,
+    road: Iterable[str] = ("iso-c",),
+    speed: Iterable[float] = (10.0,),
+    duration: Iterable[float] = (10.0,),
+    seed: Iterable[int] = (0,),
+    sprung_mass_factor: Iterable[float] = (1.0,),
+    vehicle: Iterable[VehicleParams | None] = (None,),
+    ideal_force: Iterable[bool] = (False,),
+    tire: Iterable[str] = ("linear",),
+    road_dt: Iterable[float] = (0.01,),
+) -> list[Case]:
+    """Every combination of the given values of the :class:`Case` fields.
 
-    Unknown field names raise :class:`~suspension_ocp.exceptions.SimulationError`.
+    ``grid(design=["lqr", "fpl"], seed=range(3))`` gives six cases, the last
+    axis varying fastest. Every parameter is an iterable of values of the
+    :class:`Case` field of the same name (a string is not: wrap it in a list);
+    the defaults hold the field's default alone.
+
+    Parameters
+    ----------
+    design : iterable of str
+        Design names (:func:`~suspension_ocp.studies.designs.design_names`); required.
+    road : iterable of str
+        ``"iso-a"`` .. ``"iso-h"`` or ``"bump"``.
+    speed : iterable of float
+        Vehicle speeds (m/s).
+    duration : iterable of float
+        Simulated times (s).
+    seed : iterable of int
+        Random road seeds.
+    sprung_mass_factor : iterable of float
+        Payload factors on the sprung mass (the controller stays the nominal one).
+    vehicle : iterable of VehicleParams or None
+        Nominal vehicles (None: Table 4).
+    ideal_force : iterable of bool
+        Ideal force actuator instead of the hydraulic cylinder.
+    tire : iterable of str
+        ``"linear"`` or ``"unilateral"``.
+    road_dt : iterable of float
+        Steps of the random road (s).
+
+    Returns
+    -------
+    list of Case
+
+    Raises
+    ------
+    SimulationError
+        If ``design`` is missing, or an axis is a string or not iterable.
     """
-    names = {f.name for f in dataclasses.fields(Case)}
-    unknown = sorted(set(axes) - names)
-    if unknown:
-        raise SimulationError(f"unknown Case field(s) {', '.join(unknown)}; valid fields are: "
-                              f"{', '.join(sorted(names))}")
-    combos: list[dict[str, Any]] = [{}]
-    for key, values in axes.items():
-        combos = [{**c, key: v} for c in combos for v in values]
-    if any("design" not in c for c in combos):
+    if design is None:
         raise SimulationError("grid needs design=[...] (a design name for every case)")
+    axes = {"design": design, "road": road, "speed": speed, "duration": duration,
+            "seed": seed, "sprung_mass_factor": sprung_mass_factor, "vehicle": vehicle,
+            "ideal_force": ideal_force, "tire": tire, "road_dt": road_dt}
+    values: dict[str, list[Any]] = {}
+    for key, axis in axes.items():
+        if isinstance(axis, (str, bytes)) or not isinstance(axis, Iterable):
+            raise SimulationError(
+                f"{key} must be an iterable of values (e.g. {key}=[...]); got {axis!r}")
+        values[key] = list(axis)
+    combos: list[dict[str, Any]] = [{}]
+    for key, vals in values.items():
+        combos = [{**c, key: v} for c in combos for v in vals]
     return [Case(**c) for c in combos]
 
 

@@ -14,9 +14,11 @@ import dataclasses
 import json
 import time
 from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from ..exceptions import SimulationError
 from ..metrics import METRIC_UNITS, decline_ratio
 from ..plotting import (
     plot_road,
@@ -146,12 +148,7 @@ def run_paper_case(name: str, road_name: str, *, speed: float, settings: StudySe
     result : SimulationResult
     """
     design = build_design(name, speed=speed, road_class=settings.road_class)
-    if road_name == "bump":
-        road = bump_road(speed=speed, onset=settings.bump_onset, duration=settings.duration,
-                         dt=design.dt)
-    else:
-        road = iso8608_road(settings.road_class, speed=speed, duration=settings.duration,
-                            dt=settings.road_dt, seed=settings.seed)
+    road = _study_road(road_name, speed, settings, design.dt)
     result = simulate(design.plant, design.controller, road, dt=design.dt)
     return design, road, result
 
@@ -160,12 +157,65 @@ def _available(names: Iterable[str]) -> list[str]:
     return [n for n in names if n in DESIGNS]
 
 
+def _study_road(road_name: str, speed: float, settings: StudySettings, dt: float) -> Any:
+    """The study's random road, or its bump sampled at ``dt`` (s)."""
+    if road_name == "bump":
+        return bump_road(speed=speed, onset=settings.bump_onset, duration=settings.duration,
+                         dt=dt)
+    return iso8608_road(settings.road_class, speed=speed, duration=settings.duration,
+                        dt=settings.road_dt, seed=settings.seed)
+
+
+def _study_task(task: tuple[Any, ...], settings: StudySettings, names: tuple[str, ...]) -> Any:
+    """One unit of the study, run here or in a worker process; plain data in and out.
+
+    ``("table", road, design)`` returns ``(road profile, result)``;
+    ``("sweep", km/h, design)`` and ``("unilateral", design)`` the metrics;
+    ``("bound", road, record)`` the optimal bound on Table 5's record and the
+    designs' scores on it.
+    """
+    kind = task[0]
+    if kind == "table":
+        _, road, result = run_paper_case(task[2], task[1], speed=settings.speed,
+                                         settings=settings)
+        return road, result
+    if kind == "sweep":
+        return dict(run_paper_case(task[2], "iso-c", speed=task[1] / 3.6,
+                                   settings=settings)[2].metrics)
+    if kind == "unilateral":
+        design = build_design(task[1], speed=settings.speed, road_class=settings.road_class,
+                              tire="unilateral")
+        road = _study_road("bump", settings.speed, settings, design.dt)
+        return dict(simulate(design.plant, design.controller, road, dt=design.dt).metrics)
+    # ("bound", road name, the table's road profile): the same record as Table 5
+    return design_scores(task[2], names=names)
+
+
+def _describe_task(task: tuple[Any, ...]) -> str:
+    if task[0] == "table":
+        return f"{LABELS.get(task[2], task[2])} on {task[1]}"
+    if task[0] == "sweep":
+        return f"{LABELS.get(task[2], task[2])} on iso-c at {task[1]:g} km/h"
+    if task[0] == "unilateral":
+        return f"{LABELS.get(task[1], task[1])} on bump, unilateral tire"
+    return f"optimal bound on {task[1]}"
+
+
+def _check_jobs(jobs: Any) -> int:
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise SimulationError(
+            f"jobs must be an integer >= 1 (worker processes; 1 runs in this process); "
+            f"got {jobs!r}")
+    return jobs
+
+
 def run_paper_study(
     out_dir: str | Path = "results",
     *,
     settings: StudySettings | None = None,
     fast: bool = False,
     progress: bool = True,
+    jobs: int = 1,
 ) -> dict[str, Any]:
     """Run the study and write its files to ``out_dir``.
 
@@ -177,7 +227,10 @@ def run_paper_study(
     fast : bool
         Shorter records (2 s) for smoke tests; the files say so.
     progress : bool
-        Print one line per simulation to stderr.
+        Show a progress bar of the runs on stderr.
+    jobs : int
+        Worker processes (``concurrent.futures.ProcessPoolExecutor``); 1
+        (default) runs everything in this process. The files do not depend on it.
 
     Returns
     -------
@@ -185,48 +238,48 @@ def run_paper_study(
         ``{"table5": {road: {controller: metrics}}, "sweep": {...}}``.
     """
     settings = settings or StudySettings()
+    jobs = _check_jobs(jobs)
     if fast:
         settings = dataclasses.replace(settings, duration=2.0)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = _available(settings.controllers)
     started = time.perf_counter()
-    say = Progress("study", enabled=progress)
+
+    tasks: list[tuple[Any, ...]] = [("table", r, n) for r in ("iso-c", "bump") for n in names]
+    tasks += [("sweep", kmh, n) for kmh in settings.sweep_speeds_kmh for n in names]
+    tasks += [("unilateral", n) for n in ("passive", "fpl") if n in names]
+    bar = Progress("study", len(tasks) + 2, enabled=progress)
+    pool = ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else None
+    try:
+        done = _run_tasks(tasks, settings, tuple(names), pool=pool, bar=bar)
+        # the bounds need the records of Table 5 (the bump is sampled at the last design's step)
+        records = {task[1]: value[0] for task, value in zip(tasks, done) if task[0] == "table"}
+        bound_tasks = [("bound", r, records[r]) for r in ("iso-c", "bump")]
+        bound_values = _run_tasks(bound_tasks, settings, tuple(names), pool=pool, bar=bar)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    tasks += bound_tasks
+    done += bound_values
 
     table: dict[str, dict[str, dict[str, Any]]] = {"iso-c": {}, "bump": {}}
     runs: dict[str, dict[str, Any]] = {"iso-c": {}, "bump": {}}
     roads: dict[str, Any] = {}
-    for road_name in ("iso-c", "bump"):
-        for name in names:
-            say.note(f"{LABELS.get(name, name)} on {road_name} at {settings.speed:g} m/s ...")
-            _, road, result = run_paper_case(name, road_name, speed=settings.speed,
-                                             settings=settings)
-            roads[road_name] = road
-            runs[road_name][name] = result
-            table[road_name][name] = dict(result.metrics)
-
     sweep: dict[str, dict[str, list[float]]] = {n: {k: [] for k in INDICATORS} for n in names}
-    for kmh in settings.sweep_speeds_kmh:
-        for name in names:
-            say.note(f"{LABELS.get(name, name)} on iso-c at {kmh:g} km/h ...")
-            _, _, result = run_paper_case(name, "iso-c", speed=kmh / 3.6, settings=settings)
+    unilateral: dict[str, dict[str, Any]] = {}
+    bounds: dict[str, Any] = {}
+    for task, value in zip(tasks, done):
+        if task[0] == "table":
+            roads[task[1]], runs[task[1]][task[2]] = value
+            table[task[1]][task[2]] = dict(value[1].metrics)
+        elif task[0] == "sweep":
             for k in INDICATORS:
-                sweep[name][k].append(result.metrics[k])
-
-    unilateral = {}
-    for name in [n for n in ("passive", "fpl") if n in names]:
-        say.note(f"{LABELS.get(name, name)} on bump with a unilateral tire ...")
-        design = build_design(name, speed=settings.speed, road_class=settings.road_class,
-                              tire="unilateral")
-        road = bump_road(speed=settings.speed, onset=settings.bump_onset,
-                         duration=settings.duration, dt=design.dt)
-        unilateral[name] = dict(simulate(design.plant, design.controller, road,
-                                         dt=design.dt).metrics)
-
-    say.note("optimal bound (full preview, IPOPT) on both roads ...")
-    bounds = {}
-    for road_name in ("iso-c", "bump"):
-        bounds[road_name] = design_scores(roads[road_name], names=names)
+                sweep[task[2]][k].append(value[k])
+        elif task[0] == "unilateral":
+            unilateral[task[1]] = value
+        else:
+            bounds[task[1]] = value
     _write_bound(out, bounds)
 
     _write_table5(out, table, names)
@@ -234,7 +287,8 @@ def run_paper_study(
     _write_figures(out, settings, roads, runs, sweep, names)
     _write_metrics_json(out, settings, table, sweep, runs, fast, unilateral)
     _write_readme(out, settings, table, sweep, names, fast, unilateral)
-    say.note(f"done in {time.perf_counter() - started:.1f} s; wrote {out}/")
+    Progress("study", enabled=progress).note(
+        f"done in {time.perf_counter() - started:.1f} s; wrote {out}/")
     return {"table5": table, "sweep": sweep}
 
 
@@ -514,3 +568,20 @@ def _sweep_findings(settings: StudySettings, sweep: dict, names: list[str]) -> l
         "percentage point here."
     )
     return lines
+
+
+def _run_tasks(tasks: list[tuple[Any, ...]], settings: StudySettings, names: tuple[str, ...],
+               *, pool: ProcessPoolExecutor | None, bar: Progress) -> list[Any]:
+    """The tasks' values in task order, here or on ``pool``, advancing ``bar``."""
+    values: list[Any] = [None] * len(tasks)
+    if pool is None:
+        for i, task in enumerate(tasks):
+            values[i] = _study_task(task, settings, names)
+            bar.advance(_describe_task(task))
+        return values
+    futures = {pool.submit(_study_task, task, settings, names): i for i, task in enumerate(tasks)}
+    for fut in as_completed(futures):
+        i = futures[fut]
+        values[i] = fut.result()
+        bar.advance(_describe_task(tasks[i]))
+    return values
