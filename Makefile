@@ -38,6 +38,7 @@ test-notebooks: $(VENV)/.installed-test
 	$(PY) -m pytest -m notebooks -q || [ $$? -eq 5 ]
 
 bench: $(VENV)/.installed-test
+	$(PY) benchmarks/closed_loop.py
 	$(PY) benchmarks/simulation.py
 	$(PY) benchmarks/lqr_tuning.py
 	$(PY) benchmarks/compile.py

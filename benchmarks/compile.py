@@ -1,10 +1,11 @@
-"""Interpreted (CasADi VM) against compiled (CasADi JIT to C) roll-outs, in one run.
+"""Interpreted (CasADi VM) against compiled (generated C, cached) roll-outs, in one run.
 
     python benchmarks/compile.py [--repeat N]
 
 Prints, for each design on the hydraulic plant (10 s of the class C road at 10 m/s),
-the compile time, the median wall time of both roll-outs, their ratio and the largest
-difference between the two trajectories.
+the first compiled call less a warm one (the compile time when the cache of
+``suspension_ocp.sim.compile`` is cold; about 0 when warm), the median wall time of
+both roll-outs, their ratio and the largest difference between the two trajectories.
 """
 
 from __future__ import annotations

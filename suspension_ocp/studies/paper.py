@@ -250,6 +250,11 @@ def run_paper_study(
     tasks += [("sweep", kmh, n) for kmh in settings.sweep_speeds_kmh for n in names]
     tasks += [("unilateral", n) for n in ("passive", "fpl") if n in names]
     bar = Progress("study", len(tasks) + 2, enabled=progress)
+    if jobs > 1:
+        # Build each design once here: workers forked from this process inherit the
+        # cached LQR weight search and fuzzy surface instead of each redoing them.
+        for name in names:
+            build_design(name, speed=settings.speed, road_class=settings.road_class)
     pool = ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else None
     try:
         done = _run_tasks(tasks, settings, tuple(names), pool=pool, bar=bar)
