@@ -363,7 +363,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .studies.paper import STUDY_WRITER, run_paper_study
 
     out = check_output_dir("--out", args.out, command=STUDY_WRITER)
-    run_paper_study(out, fast=args.fast, progress=True)
+    run_paper_study(out, fast=args.fast, progress=True, jobs=args.jobs)
     return 0
 
 
@@ -699,6 +699,9 @@ def _add_reproduce(sub: Any) -> None:
     rep.add_argument("--out", default="results", metavar="DIR",
                      help="output folder (replaced as a whole if written by reproduce before)")
     rep.add_argument("--fast", action="store_true", help="short records (for CI smoke runs)")
+    rep.add_argument("--jobs", type=_count, default=1,
+                     help="worker processes for the runs (1: this process); the files do not "
+                          "depend on it")
     rep.set_defaults(func=_cmd_reproduce)
 
 

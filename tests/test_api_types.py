@@ -149,7 +149,7 @@ def test_flags_are_bools_and_numbers_are_numbers():
     with pytest.raises(so.ParameterError, match="speed must be a number"):
         so.build_design("lqr", speed="10")
     qc = so.quarter_car()
-    with pytest.raises(so.SimulationError, match="compile must be True or False"):
+    with pytest.raises(so.SimulationError, match="compile must be True .* False .* or .auto."):
         so.simulate(qc, so.passive(qc), so.flat_road(0.1, 1e-3), compile="no")
     with pytest.raises(so.RoadError, match="stationary_start"):
         so.iso8608_road("C", speed=10, duration=1, dt=0.01, seed=0, stationary_start="yes")

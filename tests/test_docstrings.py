@@ -28,7 +28,6 @@ import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import pytest
 from numpydoc.docscrape import NumpyDocString
 
 import suspension_ocp
@@ -198,13 +197,6 @@ def _report(gaps: dict[str, list[str]]) -> str:
     return "\n".join(lines)
 
 
-@pytest.mark.xfail(
-    reason="modules under restructuring (hydraulic, force_loop, tuning, sim, road and the "
-    "lead's control/synthesis/studies files) still miss parameter docs; the lead removes "
-    "this marker once everyone's work is merged. The list: pytest --runxfail "
-    "tests/test_docstrings.py, or python tests/test_docstrings.py",
-    strict=False,
-)
 def test_every_public_parameter_and_field_is_documented():
     gaps = all_gaps()
     total = sum(len(g) for g in gaps.values())
