@@ -28,6 +28,7 @@ from .exceptions import (
     ParameterError,
     RoadError,
     SimulationError,
+    SimulationWarning,
     SuspensionOCPError,
     SynthesisError,
 )
@@ -42,8 +43,9 @@ from .road.measured import measured_road
 from .road.profile import RoadProfile, bump_road, flat_road
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
+from .sim.steps import StepChoice, choose_step
 from .studies.designs import Design, build_design, design_names
-from .synthesis.closed_loop import discrete_closed_loop, loop_transfer
+from .synthesis.closed_loop import discrete_closed_loop, lifted_plant, loop_transfer
 from .synthesis.covariance import closed_loop_rms, controller_rms
 from .synthesis.h2 import RMSBounds, h2_state_feedback, pareto_front
 from .synthesis.inverse_lqr import inverse_lqr
@@ -96,6 +98,7 @@ __all__ = [
     "inverse_lqr",
     "search_lqr_weights",
     "discrete_closed_loop",
+    "lifted_plant",
     "loop_transfer",
     "loop_margins",
     "margin_check",
@@ -103,6 +106,8 @@ __all__ = [
     # simulation and designs
     "simulate",
     "SimulationResult",
+    "choose_step",
+    "StepChoice",
     "Design",
     "build_design",
     "design_names",
@@ -114,4 +119,5 @@ __all__ = [
     "SimulationError",
     "SynthesisError",
     "InfeasibleDesignError",
+    "SimulationWarning",
 ]

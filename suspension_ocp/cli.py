@@ -47,11 +47,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     design = build_design(args.controller, vehicle=vehicle, actuator=actuator,
                           speed=args.speed, road_class=_road_class(road_name),
                           ideal_force=args.ideal_force, tire=args.tire)
-    road_dt = args.road_dt if road_name.startswith("iso-") else design.dt
+    # The design's step was chosen for integrator="auto"; another integrator without
+    # --dt gets its own step from the simulator's convergence check.
+    dt = args.dt if args.dt is not None else (design.dt if args.integrator == "auto" else None)
+    road_dt = args.road_dt if road_name.startswith("iso-") else (dt or design.dt)
     road = road_from_name(road_name, speed=args.speed, duration=args.duration,
                           dt=road_dt, seed=args.seed, road_file=args.road_file)
     noise = _parse_noise(args.sensor_noise)
-    result = simulate(design.plant, design.controller, road, dt=design.dt,
+    result = simulate(design.plant, design.controller, road, dt=dt, integrator=args.integrator,
                       duration=min(args.duration, float(road.time[-1])), sensor_noise=noise,
                       rng=np.random.default_rng(args.noise_seed) if noise else None)
     settings = {
@@ -60,7 +63,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "speed": args.speed,
         "duration": float(result.metadata["duration_s"]),
         "seed": args.seed,
-        "dt": design.dt,
+        "dt": result.metadata["dt_s"],
+        "integrator": result.metadata["integrator"],
         "road_dt": road_dt,
         "ideal_force": args.ideal_force,
         "tire": args.tire,
@@ -286,15 +290,19 @@ def _cmd_export(args: argparse.Namespace) -> int:
     design = build_design(args.controller, vehicle=_vehicle(args), actuator=_actuator(args),
                           speed=args.speed, road_class=_road_class(args.road),
                           ideal_force=args.ideal_force)
-    exp = export_controller(design.controller, args.out, name=f"{args.controller}_step")
-    print(f"wrote {exp.c_file}, {exp.h_file} and {exp.manifest} "
-          f"(period {design.controller.period * 1e3:g} ms)")
+    ctrl = design.controller
+    exp = export_controller(ctrl, args.out, name=f"{args.controller}_step")
+    rates = (f"period {ctrl.period * 1e3:g} ms" if not ctrl.is_multirate else
+             f"{exp.functions[0]} every {ctrl.period * 1e3:g} ms, {exp.functions[1]} every "
+             f"{ctrl.tick_period * 1e3:g} ms")
+    print(f"wrote {exp.c_file}, {exp.h_file} and {exp.manifest} ({rates})")
     if args.build:
         print(f"built {build_shared_library(exp)}")
     return 0
 
 
 def _build_parser() -> argparse.ArgumentParser:
+    from .sim.integrators import INTEGRATORS
     from .studies.designs import design_names
 
     parser = argparse.ArgumentParser(
@@ -313,6 +321,12 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, default=0, help="random road seed")
     sim.add_argument("--road-dt", type=float, default=0.01,
                      help="step of the random road [s] (the paper's 0.01 s; interpolated)")
+    sim.add_argument("--dt", type=float, default=None,
+                     help="plant step [s]; default the design's, chosen by a convergence "
+                          "check (below 1e-5 s it warns)")
+    sim.add_argument("--integrator", default="auto", choices=INTEGRATORS,
+                     help="plant integrator: auto (exact for a linear plant, ros2 "
+                          "otherwise), rk4, ros2 (L-stable Rosenbrock), exact")
     sim.add_argument("--ideal-force", action="store_true",
                      help="drive an ideal force actuator instead of the hydraulic cylinder")
     sim.add_argument("--sensor-noise", default=None,

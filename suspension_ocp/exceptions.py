@@ -15,6 +15,7 @@ __all__ = [
     "SimulationError",
     "SynthesisError",
     "InfeasibleDesignError",
+    "SimulationWarning",
 ]
 
 
@@ -44,3 +45,7 @@ class SynthesisError(SuspensionOCPError):
 
 class InfeasibleDesignError(SynthesisError):
     """The requested design bounds cannot be met; the message gives the best value."""
+
+
+class SimulationWarning(UserWarning):
+    """A run that will go through but deserves attention (e.g. a plant step below 1e-5 s)."""

@@ -14,6 +14,8 @@ plots rely on; they are named here, once:
   the actuator force draw an aux ending in ``force_demand`` next to it.
 * :data:`ROAD_HEIGHT`, :data:`ROAD_VELOCITY`: the road disturbances ``z_r`` and
   ``dz_r`` of every plant.
+* :func:`tick_label` (``"tick<j>.<label>"``): a signal at tick ``j`` of a frame,
+  in the inputs and outputs of lifted (multi-rate) linear systems.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ __all__ = [
     "label_index",
     "is_saturation_flag",
     "is_force_demand",
+    "tick_label",
+    "strip_tick",
 ]
 
 SATURATED = "saturated [-]"
@@ -161,3 +165,51 @@ def is_force_demand(label: str) -> bool:
     bool
     """
     return strip_unit(label).endswith(strip_unit(FORCE_DEMAND))
+
+
+def tick_label(tick: int, label: str) -> str:
+    """The label of ``label`` at tick ``tick`` of a lifted (multi-rate) system.
+
+    Parameters
+    ----------
+    tick : int
+        Tick index within the frame, from 0.
+    label : str
+        The signal's label, e.g. ``"body_accel [m/s^2]"``.
+
+    Returns
+    -------
+    str
+        ``"tick<tick>.<label>"``.
+    """
+    return f"tick{tick}.{label}"
+
+
+def strip_tick(label: str, tick: int, what: str = "signal") -> str:
+    """``label`` without its :func:`tick_label` prefix for tick ``tick``.
+
+    Parameters
+    ----------
+    label : str
+        A label of a lifted system, e.g. ``"tick1.body_accel [m/s^2]"``.
+    tick : int
+        The tick it must belong to.
+    what : str
+        What the label is, for the error message.
+
+    Returns
+    -------
+    str
+        The signal's own label.
+
+    Raises
+    ------
+    SuspensionOCPError
+        If ``label`` does not carry the prefix of ``tick``.
+    """
+    prefix = tick_label(tick, "")
+    if not label.startswith(prefix):
+        raise SuspensionOCPError(
+            f"{what} label {label!r} of a lifted system should start with {prefix!r}"
+        )
+    return label[len(prefix):]

@@ -38,7 +38,10 @@ def hplant():
 
 @pytest.fixture(scope="session")
 def step(hplant):
-    """(dt, period) recommended for the hydraulic plant."""
-    from suspension_ocp.models.coupled import recommended_step
+    """(dt, period): the designs' force-loop period and the plant step chosen for it."""
+    from suspension_ocp.control.force_loop import force_loop
+    from suspension_ocp.sim.steps import choose_step
+    from suspension_ocp.studies.designs import FORCE_LOOP_GAIN, FORCE_LOOP_PERIOD
 
-    return recommended_step(hplant)
+    loop = force_loop(hplant, k_p=FORCE_LOOP_GAIN, period=FORCE_LOOP_PERIOD)
+    return choose_step(hplant, loop).dt, FORCE_LOOP_PERIOD

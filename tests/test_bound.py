@@ -32,8 +32,9 @@ def _score(name, record, bound):
 
 
 def test_passive_scores_one_through_the_simulator(record, bound):
-    """The bound's exact discretisation and the simulator's RK4 agree: passive = 1."""
-    # RK4 at 1 ms against the matrix exponential: relative error ~1e-6 on the squares.
+    """The bound's exact discretisation and the simulator's (exact) integration agree."""
+    # Both are the matrix exponential at 1 ms (the simulator's "auto" integrator on the
+    # linear car); 1e-5 is the tolerance RK4 at 1 ms used to need.
     assert _score("passive", record, bound) == pytest.approx(1.0, abs=1e-5)
 
 

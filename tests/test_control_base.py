@@ -79,8 +79,14 @@ def test_cascade_checks_labels_and_periods(qc):
     with pytest.raises(ControllerError, match="labels must match"):
         # passive commands the plant input, not a force demand
         cascade(passive(qc), ideal_force(qc))
-    with pytest.raises(ControllerError, match="periods"):
-        cascade(_gain_block(qc, 1.0, period=2e-3), ideal_force(qc, period=1e-3))
+    # Periods: the outer one an integer multiple k >= 1 of the inner one.
+    for outer_period in (1.5e-3, 0.5e-3):
+        with pytest.raises(ControllerError, match="integer multiple"):
+            cascade(_gain_block(qc, 1.0, period=outer_period), ideal_force(qc, period=1e-3))
+    two_rate = cascade(_gain_block(qc, 1.0, period=2e-3), ideal_force(qc, period=1e-3))
+    assert two_rate.ticks == 2 and two_rate.period == 2e-3 and two_rate.tick_period == 1e-3
+    with pytest.raises(ControllerError, match="already a multi-rate"):
+        cascade(two_rate, ideal_force(qc, period=1e-3))
 
 
 def test_operating_point_of_a_leaky_integrator_is_its_closed_form(qc):
@@ -118,10 +124,17 @@ def test_linearize_of_a_leaky_integrator_is_exact(qc):
 
 
 def _finite_difference(ctrl, xc, y, r):
-    """Central differences of (xc_next, u) in xc and y, steps scaled to each entry."""
+    """Central differences of (xc_next, u) in xc and y, steps scaled to each entry.
+
+    For a multi-rate controller ``y`` is the measurement at every tick, stacked tick
+    by tick (the lifted system's input), and ``u`` the commands of the ticks.
+    """
+    k = ctrl.ticks
+    y = np.tile(y, k)
+
     def f(x, yy):
-        xn, u, _ = ctrl(x, yy, r)
-        return np.concatenate([xn, u])
+        xn, u, _ = ctrl(x, yy.reshape(k, -1).T if k > 1 else yy, r)
+        return np.concatenate([xn, np.ravel(u, order="F")])
 
     cols_x, cols_y = [], []
     for vec, cols, other in ((xc, cols_x, "x"), (y, cols_y, "y")):
@@ -149,6 +162,13 @@ def test_linearize_matches_finite_differences_at_the_equilibrium(name, ideal):
     # the default operating point is the plant's equilibrium output
     np.testing.assert_array_equal(op.measurement, d.plant.y_eq)
     A, B, C, D = _finite_difference(ctrl, op.state, op.measurement, op.reference)
-    for got, fd, label in ((lin.A, A, "A"), (lin.B, B, "B"), (lin.C, C, "C"), (lin.D, D, "D")):
-        scale = max(np.abs(fd).max(initial=0.0), 1e-300)
-        np.testing.assert_allclose(got, fd, rtol=1e-5, atol=1e-6 * scale, err_msg=label)
+    # Absolute slack per row, scaled to that row's largest sensitivity ([A B] for a
+    # state, [C D] for a command): an entry that cancels analytically (the lifted
+    # force loop's spool model after two ticks) leaves round-off far below it.
+    rows = (np.abs(np.hstack([A, B])).max(axis=1, initial=0.0),
+            np.abs(np.hstack([C, D])).max(axis=1, initial=0.0))
+    for got, fd, label, row in ((lin.A, A, "A", rows[0]), (lin.B, B, "B", rows[0]),
+                                (lin.C, C, "C", rows[1]), (lin.D, D, "D", rows[1])):
+        scale = np.maximum(row, 1e-300)[:, None]
+        np.testing.assert_array_less(np.abs(got - fd), 1e-5 * np.abs(fd) + 1e-6 * scale
+                                     + 1e-300, err_msg=label)

@@ -21,7 +21,6 @@ from suspension_ocp.exceptions import SimulationError
 from suspension_ocp.models.coupled import (
     actuator_report,
     hydraulic_quarter_car,
-    recommended_step,
     stiffness_survey,
 )
 from suspension_ocp.models.hydraulic.chamber import check_valve_margin
@@ -179,10 +178,7 @@ def test_linearisation_matches_locked_strut(hplant):
     assert np.all(eig.real < 0)  # stable at the operating point
 
 
-def test_recommended_step(hplant, step):
-    dt, period = step
-    assert dt == 1e-4 and period == pytest.approx(2e-4, rel=1e-12)
-    assert abs(period / dt - round(period / dt)) < 1e-9
+def test_stiffness_survey_finds_the_check_valve_mode(hplant):
     # Closed-form stiffest check-valve mode at mid-stroke, relief open, valve closed:
     # dp1/dt = -beta g A1 / V_a (p1 - ...), lambda = -7e8 * 3e-6 * 5.67e-3 / 8.5875e-4.
     act = hplant.params["actuator"]
@@ -193,24 +189,23 @@ def test_recommended_step(hplant, step):
     lam_cv = -7e8 * 3e-6 * 5.67e-3 / 8.5875e-4
     # The critically lapped limit adds the underlap's null-flow slope (< 1 % here).
     assert jac[5, 5] == pytest.approx(lam_cv, rel=1e-2)
-    # RK4 stability polynomial at the recommended step over the survey's eigenvalues.
+    # Why explicit RK4 needs 0.1 ms here: its stability polynomial over the survey's
+    # eigenvalues is within the unit disc at 1e-4 s and outside it at 2e-4 s.
     lam = stiffness_survey(hplant)["stress"]
-    z = lam * dt
-    assert np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0)
-    z2 = lam * 2 * dt  # and the next step up the ladder would not be stable
-    assert np.any(np.abs(1 + z2 + z2**2 / 2 + z2**3 / 6 + z2**4 / 24) > 1.0)
+    for dt, stable in ((1e-4, True), (2e-4, False)):
+        z = lam * dt
+        assert np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0) == stable
     with pytest.raises(SimulationError, match="not a hydraulic quarter car"):
-        recommended_step(quarter_car())
+        stiffness_survey(quarter_car())
 
 
-def test_actuator_report(hplant, step):
+def test_actuator_report(hplant):
     rep = actuator_report()
     # Table 4: A1 p_s = 141.75 kN, A2 p_s = 31.5 kN; m_s g = 54.72 kN.
     assert rep["max_push_force [N]"] == pytest.approx(141750.0, rel=1e-12)
     assert rep["max_pull_force [N]"] == pytest.approx(31500.0, rel=1e-12)
     assert rep["push_authority [N]"] == pytest.approx(141750.0 - 5580 * G, rel=1e-12)
     assert rep["pull_authority [N]"] == pytest.approx(31500.0 + 5580 * G, rel=1e-12)
-    assert (rep["recommended_dt [s]"], rep["recommended_period [s]"]) == step
     # The coupled hydraulic mode is the locked strut's wheel mode (within 0.5 %, see
     # test_linearisation_matches_locked_strut); the oil spring alone on the reduced mass
     # of body and wheel is below it (k_s and k_t add stiffness).
@@ -252,8 +247,12 @@ def test_coupled_plant_on_the_study_roads(hplant, step, road_name):
         assert held.signal("check_valve_flow").max() > 0  # relief and make-up engaged
 
     # Force loop with F_d = 0: the cylinder turns transparent and the car is the
-    # passive suspension; the valve was sized for exactly this bump's flow.
-    loop = simulate(hplant, force_loop(hplant, k_p=300.0, period=period), road, dt=dt)
+    # passive suspension; the valve was sized for exactly this bump's flow, so the loop
+    # must sample fast enough to keep the spool inside its travel there: at the designs'
+    # 0.5 ms it saturates 2 % of the bump (peak force error 43 kN, accel RMS -2.4 %,
+    # docs/simulation.md), at 0.25 ms it does not.
+    fast = 2.5e-4
+    loop = simulate(hplant, force_loop(hplant, k_p=300.0, period=fast), road, dt=fast)
     assert np.all(np.isfinite(loop.states))
     # Measured: body-accel RMS within 0.3 % (C) and 0.5 % (bump) of the passive car;
     # 2 % leaves room for the force error of a few kN during the bump.

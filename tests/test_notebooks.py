@@ -209,8 +209,8 @@ def test_plant_notebook_road_psd_follows_iso8608(executed):
 
 def test_plant_notebook_force_loop_and_stall_forces(executed):
     _, probe = executed(NB1)
-    # (27): e = e0 exp(-k_p t) reaches 63 % at 1/k_p. Allowed: 0.5 ms, 2.5 loop
-    # periods of 0.2 ms, for the sampling delay and the valve and oil lag.
+    # (27): e = e0 exp(-k_p t) reaches 63 % at 1/k_p. Allowed: 0.5 ms, one loop
+    # period of 0.5 ms, for the sampling delay and the valve and oil lag.
     assert abs(probe["rise_time_63"] - 1.0 / probe["k_p"]) < 0.5e-3
     # Stall forces A1 p_s and A2 p_s (section 2.3); exact closed forms.
     assert math.isclose(probe["stall_push"], A_1 * P_S, rel_tol=1e-12)

@@ -144,7 +144,7 @@ def test_blow_up_is_reported_with_time(plant):
     # stability limit (~2.8), amplification ~ |lambda dt|^4 / 24 ~ 80 per step, so the
     # state overflows to inf within the 200 steps of 10 s.
     with pytest.raises(SimulationError, match="integration failed at t ="):
-        simulate(plant, passive(plant, period=0.05), road, dt=0.05)
+        simulate(plant, passive(plant, period=0.05), road, dt=0.05, integrator="rk4")
 
 
 def test_result_save_load_and_pandas(plant, tmp_path):

@@ -39,10 +39,15 @@ def test_identical_to_the_linear_tire_while_in_contact(vehicle):
     road = iso8608_road("A", speed=10.0, duration=5.0, dt=0.01, seed=3)
     lin = quarter_car(vehicle)
     uni = quarter_car(vehicle, tire="unilateral")
-    a = simulate(lin, passive(lin), road)
-    b = simulate(uni, passive(uni), road)
-    assert a.metrics["tire_lift_off_fraction"] == 0.0
-    np.testing.assert_array_equal(a.outputs, b.outputs)
+    # The same integrator and step for both (the default would integrate the linear car
+    # exactly and the unilateral one with ROS2): RK4 agrees bit for bit; ROS2 to
+    # round-off (its linear solve sees the two Jacobians' different sparsity).
+    for integrator, rtol in (("rk4", 0.0), ("ros2", 1e-9)):
+        a = simulate(lin, passive(lin), road, dt=1e-3, integrator=integrator)
+        b = simulate(uni, passive(uni), road, dt=1e-3, integrator=integrator)
+        assert a.metrics["tire_lift_off_fraction"] == 0.0
+        scale = np.abs(a.outputs).max(axis=0)
+        assert np.all(np.abs(a.outputs - b.outputs) <= rtol * scale)
 
 
 def test_linear_tire_pulls_on_the_bump_where_the_unilateral_one_lets_go(vehicle):

@@ -27,6 +27,31 @@ Conventions the rest of the package relies on (:mod:`suspension_ocp.labels`):
 Every controller knows the measurement it sees at the plant's equilibrium
 (``y_op``), so :meth:`Controller.linearize` linearises it at its operating
 point: the steady controller state for the equilibrium measurements.
+
+Multi-rate cascades
+-------------------
+``cascade(outer, inner)`` accepts ``outer.period = k * inner.period`` for an
+integer ``k >= 1``. With ``k = 1`` the result is the single-rate block above.
+With ``k > 1`` it is a multi-rate controller (``ticks = k``, ``blocks =
+(outer, inner)``): over one *frame* of ``period = outer.period`` the
+simulator measures the plant at every inner tick ``j = 0 .. k-1`` (times
+``t_0 + j T_i``, ``T_i = tick_period = period / k``), runs ``outer`` once on
+the tick-0 measurement and ``inner`` at every tick on that tick's
+measurement with ``outer``'s command (held over the frame) as its reference.
+Its :attr:`~Controller.step` is the *lifted* frame step::
+
+    step(xc, Y, r) -> (xc_next, U, AUX)
+
+with ``Y`` (n_y, k) the measurements at the frame's ticks (column ``j`` is
+tick ``j``), ``U`` (n_u, k) the commands of the ticks, ``AUX`` (n_aux, k) the
+aux signals of each tick (``outer``'s command and aux held over the frame).
+It is causal: column ``j`` of ``U`` depends on columns ``0 .. j`` of ``Y``
+only. :meth:`Controller.linearize` returns that lifted system with inputs and
+outputs stacked tick by tick (``vec(Y)``: tick 0's measurements, then tick
+1's, ...), labels :func:`~suspension_ocp.labels.tick_label`
+(``"tick<j>.<label>"``), ``period`` the frame and ``ticks = k``;
+:func:`~suspension_ocp.synthesis.closed_loop.discrete_closed_loop` closes it
+around the plant lifted over the same frame.
 """
 
 from __future__ import annotations
@@ -39,7 +64,7 @@ import casadi as ca
 import numpy as np
 
 from ..exceptions import ControllerError
-from ..labels import plain_labels
+from ..labels import plain_labels, tick_label
 from ..models.linear import LinearSystem
 from ..validation import check_number
 
@@ -61,7 +86,8 @@ class ControllerOperatingPoint:
     state : ndarray
         ``xc`` with ``step(xc, y_op, r_op)`` returning ``xc`` again.
     command : ndarray
-        The command ``u`` held there.
+        The command ``u`` held there; for a multi-rate controller the commands of
+        the frame's ticks, stacked tick by tick.
     measurement : ndarray
         ``y_op``, the measurements it was computed for.
     reference : ndarray
@@ -83,11 +109,14 @@ class Controller:
     name : str
         Short name, e.g. ``"passive"``, ``"lqr"``, ``"fpl"``.
     step : casadi.Function
-        ``(xc, y, r) -> (xc_next, u, aux)``.
+        ``(xc, y, r) -> (xc_next, u, aux)``; for a multi-rate controller the
+        lifted frame step ``(xc, Y, r) -> (xc_next, U, AUX)`` with one column
+        per tick (module docstring).
     x0 : ndarray
         Initial controller state.
     period : float
-        Sampling period (s).
+        Sampling period (s); for a multi-rate controller the frame, the period
+        of its slowest block.
     measurement_names : tuple of str
         Plant output labels the controller was built for (its ``y``).
     command_names : tuple of str
@@ -104,6 +133,12 @@ class Controller:
         The measurement vector at the plant's equilibrium (the plant's outputs
         at ``x_eq, u_eq`` on a flat road): the default operating point of
         :meth:`linearize`. Zero if not given.
+    ticks : int
+        Ticks of the fastest block per ``period``: 1 for a single-rate
+        controller, ``k`` for a multi-rate cascade.
+    blocks : tuple of Controller
+        ``(outer, inner)`` of a multi-rate cascade, which the simulator runs
+        at their own rates; empty for a single-rate controller.
     """
 
     name: str
@@ -117,6 +152,8 @@ class Controller:
     aux_names: tuple[str, ...] = ()
     settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     y_op: np.ndarray | None = None
+    ticks: int = 1
+    blocks: tuple[Controller, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "x0", np.asarray(self.x0, float).ravel())
@@ -129,6 +166,7 @@ class Controller:
             )
         object.__setattr__(self, "y_op", y_op)
         check_period(self.period)
+        self._check_ticks()
         shapes = {
             "xc": len(self.state_names),
             "y": len(self.measurement_names),
@@ -154,25 +192,73 @@ class Controller:
                 f"expected {len(self.state_names)}"
             )
 
+    def _check_ticks(self) -> None:
+        k = self.ticks
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+            raise ControllerError(
+                f"controller {self.name!r}: ticks must be an integer >= 1; got {k!r}"
+            )
+        if (k > 1) != bool(self.blocks) or (k > 1 and len(self.blocks) != 2):
+            raise ControllerError(
+                f"controller {self.name!r}: a multi-rate controller (ticks > 1) carries its "
+                "two blocks (outer, inner) and a single-rate one none; build it with "
+                "cascade(outer, inner)"
+            )
+        if self.step.size2_in(1) != k:
+            raise ControllerError(
+                f"controller {self.name!r}: step input y has {self.step.size2_in(1)} "
+                f"columns but ticks = {k}"
+            )
+        for i in (1, 2):
+            if self.step.size2_out(i) != k:
+                raise ControllerError(
+                    f"controller {self.name!r}: step output {i} has "
+                    f"{self.step.size2_out(i)} columns but ticks = {k}"
+                )
+
     @property
     def n_states(self) -> int:
         """Number of controller states."""
         return len(self.state_names)
 
+    @property
+    def tick_period(self) -> float:
+        """Period of the fastest block (s): ``period / ticks``."""
+        return self.period / self.ticks
+
+    @property
+    def is_multirate(self) -> bool:
+        """True for a multi-rate cascade (``ticks > 1``)."""
+        return self.ticks > 1
+
     def __call__(self, xc: Any, y: Any, r: Any | None = None) -> tuple[np.ndarray, ...]:
         """Evaluate one step numerically: returns ``(xc_next, u, aux)`` as arrays.
+
+        For a multi-rate controller this is the lifted frame step: ``y`` is
+        (n_y, ticks), one column per tick, and ``u``, ``aux`` come back as
+        (n, ticks) arrays.
 
         Parameters
         ----------
         xc : array_like
             Controller state.
         y : array_like
-            Measurements (the plant's outputs).
+            Measurements (the plant's outputs), (n_y,) or, multi-rate, (n_y, ticks).
         r : array_like, optional
             Reference; default zero.
         """
         r = np.zeros(len(self.reference_names)) if r is None else r
-        return tuple(np.array(v, dtype=float).ravel() for v in self.step(xc, y, r))
+        if self.ticks > 1 and np.shape(y) != (len(self.measurement_names), self.ticks):
+            raise ControllerError(
+                f"controller {self.name!r} is multi-rate: y must hold the measurements of "
+                f"its {self.ticks} ticks, shape ({len(self.measurement_names)}, "
+                f"{self.ticks}); got shape {np.shape(y)}"
+            )
+        out = self.step(xc, y, r)
+        if self.ticks == 1:
+            return tuple(np.array(v, dtype=float).ravel() for v in out)
+        xn, u, aux = (np.array(v, dtype=float) for v in out)
+        return xn.ravel(), u.reshape(-1, self.ticks), aux.reshape(-1, self.ticks)
 
     def _point(self, y_op: Any, r_op: Any) -> tuple[np.ndarray, np.ndarray]:
         y = self.y_op if y_op is None else np.asarray(y_op, float).ravel()
@@ -215,8 +301,9 @@ class Controller:
         y, r = self._point(y_op, r_op)
         n = self.n_states
         xc = ca.SX.sym("xc", n)
-        xn, u, _ = self.step(xc, y, r)
-        res = ca.Function("steady_state_residual", [xc], [xn - xc, ca.jacobian(xn - xc, xc), u])
+        xn, u, _ = self.step(xc, np.tile(y.reshape(-1, 1), (1, self.ticks)), r)
+        res = ca.Function("steady_state_residual", [xc],
+                          [xn - xc, ca.jacobian(xn - xc, xc), ca.vec(u)])
         x = self.x0.copy()
         scale = 1.0 + np.abs(x)
         for _ in range(50):
@@ -249,7 +336,11 @@ class Controller:
               du[k] = C dx[k] + D dy[k] + F dr[k]
 
         from CasADi Jacobians of :attr:`step`. Saturations and switches take the
-        branch active at the operating point.
+        branch active at the operating point. For a multi-rate controller this
+        is the lifted frame system (module docstring): ``dy`` stacks the
+        measurements of the ``ticks`` ticks, ``du`` their commands, tick by
+        tick, labels :func:`~suspension_ocp.labels.tick_label`; ``D`` is block
+        lower triangular.
 
         Parameters
         ----------
@@ -264,28 +355,39 @@ class Controller:
         LinearSystem
             ``period`` = the controller's; inputs ``measurement_names``,
             disturbances ``reference_names``, outputs ``command_names``, states
-            ``state_names``.
+            ``state_names`` (multi-rate: inputs and outputs per tick, ``ticks``
+            set).
         """
         op = self.operating_point(y_op, r_op)
+        k = self.ticks
         n, ny, nr = self.n_states, len(self.measurement_names), len(self.reference_names)
         xc = ca.SX.sym("xc", n)
-        y = ca.SX.sym("y", ny)
+        y = ca.SX.sym("y", ny, k)
         r = ca.SX.sym("r", nr)
         xn, u, _ = self.step(xc, y, r)
+        u = ca.vec(u)
         jac = ca.Function("controller_jacobians", [xc, y, r],
                           [ca.jacobian(xn, v) for v in (xc, y, r)]
                           + [ca.jacobian(u, v) for v in (xc, y, r)])
-        mats = [np.array(m, dtype=float) for m in jac(op.state, op.measurement, op.reference)]
+        y_ticks = np.tile(op.measurement.reshape(-1, 1), (1, k))
+        mats = [np.array(m, dtype=float) for m in jac(op.state, y_ticks, op.reference)]
         nu = len(self.command_names)
-        shapes = [(n, n), (n, ny), (n, nr), (nu, n), (nu, ny), (nu, nr)]
+        shapes = [(n, n), (n, ny * k), (n, nr), (nu * k, n), (nu * k, ny * k), (nu * k, nr)]
         A, B, E, C, D, F = (m.reshape(sh) for m, sh in zip(mats, shapes, strict=True))
+
+        def per_tick(names: tuple[str, ...]) -> tuple[str, ...]:
+            if k == 1:
+                return names
+            return tuple(tick_label(j, name) for j in range(k) for name in names)
+
         return LinearSystem(
             A=A, B=B, E=E, C=C, D=D, F=F,
             state_names=self.state_names,
-            input_names=self.measurement_names,
+            input_names=per_tick(self.measurement_names),
             disturbance_names=self.reference_names,
-            output_names=self.command_names,
+            output_names=per_tick(self.command_names),
             period=self.period,
+            ticks=k,
         )
 
 
@@ -395,15 +497,21 @@ def make_controller(
 def cascade(outer: Controller, inner: Controller, *, name: str | None = None) -> Controller:
     """Chain two blocks: ``outer``'s command becomes ``inner``'s reference.
 
-    Both blocks read the same plant measurements and run at the same period.
-    The result's state is ``[outer state, inner state]``, its aux signals are
-    ``outer``'s command (as ``"<outer>.<command>"``), then both blocks' aux.
+    Both blocks read the same plant measurements. With equal periods the
+    result is a single-rate block at that period. With ``outer.period = k *
+    inner.period`` (integer ``k >= 2``) it is a multi-rate controller: the
+    frame is ``outer.period``, ``outer`` runs once per frame on the
+    measurement of its first tick, ``inner`` at each of the ``k`` ticks
+    (module docstring, "Multi-rate cascades"). The result's state is
+    ``[outer state, inner state]``, its aux signals are ``outer``'s command
+    (as ``"<outer>.<command>"``), then both blocks' aux.
 
     Parameters
     ----------
     outer : Controller
         The block whose command feeds ``inner``; its commands must carry the
-        labels of ``inner``'s references (e.g. ``"force_demand [N]"``).
+        labels of ``inner``'s references (e.g. ``"force_demand [N]"``). Its
+        period is an integer multiple of ``inner``'s.
     inner : Controller
         The block that commands the plant.
     name : str, optional
@@ -412,7 +520,21 @@ def cascade(outer: Controller, inner: Controller, *, name: str | None = None) ->
     Returns
     -------
     Controller
+        Single-rate if the periods are equal, else multi-rate (``ticks = k``,
+        ``blocks = (outer, inner)``).
+
+    Raises
+    ------
+    ControllerError
+        If the blocks were built for different plants, their labels do not
+        chain, the period ratio is not an integer >= 1, or a block is itself
+        multi-rate.
     """
+    if outer.is_multirate or inner.is_multirate:
+        raise ControllerError(
+            f"cannot cascade {outer.name!r} and {inner.name!r}: a block is already a "
+            "multi-rate cascade; cascade the single-rate blocks (two rates at most)"
+        )
     if outer.measurement_names != inner.measurement_names:
         raise ControllerError(
             f"cannot cascade {outer.name!r} and {inner.name!r}: they were built for "
@@ -429,28 +551,16 @@ def cascade(outer: Controller, inner: Controller, *, name: str | None = None) ->
             f"cannot cascade {outer.name!r} and {inner.name!r}: their operating points "
             "(y_op) differ, so they were built for different plants"
         )
-    if not np.isclose(outer.period, inner.period, rtol=1e-12, atol=0.0):
+    ratio = outer.period / inner.period
+    k = int(round(ratio))
+    if k < 1 or abs(ratio - k) > 1e-9 * ratio:
         raise ControllerError(
             f"cannot cascade {outer.name!r} (period {outer.period} s) and {inner.name!r} "
-            f"(period {inner.period} s): periods must be equal"
+            f"(period {inner.period} s): the outer period must be an integer multiple "
+            "k >= 1 of the inner one (periods equal, or e.g. 1 ms outside 0.5 ms)"
         )
-    xo = ca.SX.sym("xo", outer.n_states)
-    xi = ca.SX.sym("xi", inner.n_states)
-    y = ca.SX.sym("y", len(outer.measurement_names))
-    r = ca.SX.sym("r", len(outer.reference_names))
-    xo_next, uo, aux_o = outer.step(xo, y, r)
-    xi_next, ui, aux_i = inner.step(xi, y, uo)
     label = name or f"{outer.name}_{inner.name}"
-    return make_controller(
-        label,
-        xc=ca.vertcat(xo, xi),
-        y=y,
-        r=r,
-        xc_next=ca.vertcat(xo_next, xi_next),
-        u=ui,
-        aux=[uo, aux_o, aux_i],
-        x0=np.concatenate([outer.x0, inner.x0]),
-        period=outer.period,
+    names = dict(
         measurement_names=outer.measurement_names,
         command_names=inner.command_names,
         reference_names=outer.reference_names,
@@ -461,4 +571,32 @@ def cascade(outer: Controller, inner: Controller, *, name: str | None = None) ->
         + tuple(f"{inner.name}.{a}" for a in inner.aux_names),
         settings={"outer": dict(outer.settings), "inner": dict(inner.settings)},
         y_op=outer.y_op,
+    )
+    xo = ca.SX.sym("xo", outer.n_states)
+    xi = ca.SX.sym("xi", inner.n_states)
+    r = ca.SX.sym("r", len(outer.reference_names))
+    if k == 1:
+        y = ca.SX.sym("y", len(outer.measurement_names))
+        xo_next, uo, aux_o = outer.step(xo, y, r)
+        xi_next, ui, aux_i = inner.step(xi, y, uo)
+        return make_controller(
+            label, xc=ca.vertcat(xo, xi), y=y, r=r, xc_next=ca.vertcat(xo_next, xi_next),
+            u=ui, aux=[uo, aux_o, aux_i], x0=np.concatenate([outer.x0, inner.x0]),
+            period=outer.period, **names,
+        )
+    Y = ca.SX.sym("Y", len(outer.measurement_names), k)
+    xo_next, uo, aux_o = outer.step(xo, Y[:, 0], r)
+    x_inner, commands, aux = xi, [], []
+    for j in range(k):
+        x_inner, u_j, aux_i = inner.step(x_inner, Y[:, j], uo)
+        commands.append(u_j)
+        aux.append(ca.vertcat(uo, aux_o, aux_i))
+    step = ca.Function(
+        f"{label}_step", [ca.vertcat(xo, xi), Y, r],
+        [ca.vertcat(xo_next, x_inner), ca.horzcat(*commands), ca.horzcat(*aux)],
+        ["xc", "y", "r"], ["xc_next", "u", "aux"],
+    )
+    return Controller(
+        name=label, step=step, x0=np.concatenate([outer.x0, inner.x0]), period=outer.period,
+        ticks=k, blocks=(outer, inner), **names,
     )

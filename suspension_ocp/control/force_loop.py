@@ -55,7 +55,8 @@ Measured on the default plant (force step of 30 kN, flat road, time constant
 from a log-linear fit over two time constants): at ``T = 0.2 ms`` it is within
 3 % of ``1/k_p`` for ``k_p`` = 50, 100, 300 1/s; at ``T = 0.5 ms`` within 10 %.
 With ``F_d = 0`` the cylinder is transparent: on the bump and a class C road at
-10 m/s the body-acceleration RMS is within 0.5 % of the passive quarter car's.
+10 m/s the body-acceleration RMS is within 0.5 % of the passive quarter car's (at
+0.2 ms; at the designs' 0.5 ms the loop saturates on the bump, docs/simulation.md).
 """
 
 from __future__ import annotations

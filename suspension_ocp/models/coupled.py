@@ -12,8 +12,8 @@ States: the quarter car's four, then ``spool_position [m]``,
 position command (m). ``x_eq``/``u_eq`` are the static equilibrium of
 :func:`~suspension_ocp.models.hydraulic.operating_point`.
 
-Integration step (fixed-step RK4)
----------------------------------
+Stiffness
+---------
 Measured with :func:`stiffness_survey` on the defaults (``python -c "from
 suspension_ocp.models.coupled import actuator_report; print(actuator_report())"``):
 the linearisation at the operating point has its fastest mode at -500 1/s (the
@@ -25,12 +25,12 @@ orifice transition pressure of zero drop, a chamber pressure relaxes at
 ``beta_e (g A_i + dq/dp) / V_i``. Over the study's stroke (+/-55 mm, half the
 travel limit) the fastest is -2.5e4 1/s (chamber 1 compressed to 55 mm, its
 make-up valve open and its port wide open to return); at the full +/-110 mm it
-is -5.8e4 1/s. RK4 is stable for real ``lambda dt`` down to -2.79;
-:func:`recommended_step` picks the largest step of a 1-2-5 ladder with every
-``|R(lambda dt)| <= 1`` over those stress states and ``|lambda| dt <= 0.1`` at the
-operating point: ``dt = 1e-4 s`` (``lambda dt = -2.5`` at the stiffest state).
-The force-loop period is the largest multiple of ``dt`` not above ``tau_v / 10``:
-``2e-4 s`` (2 plant steps per sample).
+is -5.8e4 1/s. Explicit RK4 is stable for real ``lambda dt`` down to -2.79, so
+it needs 0.1 ms steps here; the L-stable ROS2 of
+:mod:`suspension_ocp.sim.integrators` does not, and the simulator chooses its
+step by accuracy (:func:`suspension_ocp.sim.steps.choose_step`, which names the
+survey's stiffest mode when no step passes). ``state_scale`` gives the implicit
+solve its order-one units.
 """
 
 from __future__ import annotations
@@ -59,7 +59,6 @@ __all__ = [
     "HYDRAULIC_OUTPUTS",
     "SPOOL_COMMAND",
     "hydraulic_quarter_car",
-    "recommended_step",
     "stiffness_survey",
     "actuator_report",
 ]
@@ -139,6 +138,11 @@ def hydraulic_quarter_car(
     )
     x_eq = np.zeros(len(HYDRAULIC_STATES))
     x_eq[4:] = (op.spool_position, op.chamber_pressure_1, op.chamber_pressure_2)
+    # Order-one units for implicit integrators: the travel limit, the static tire
+    # deflection, 1 m/s, the spool travel and the supply pressure.
+    scale = np.array([vehicle.travel_limit, vehicle.static_wheel_load / vehicle.tire_stiffness,
+                      1.0, 1.0, actuator.spool_travel, actuator.supply_pressure,
+                      actuator.supply_pressure])
     return Plant(
         name="hydraulic_quarter_car" if tire == "linear" else f"hydraulic_quarter_car_{tire}_tire",
         dynamics=ca.Function("dynamics", [x, u, w], [xdot], ["x", "u", "w"], ["xdot"]),
@@ -149,6 +153,7 @@ def hydraulic_quarter_car(
         x_eq=x_eq,
         u_eq=np.array([op.spool_position]),
         params={"vehicle": vehicle, "actuator": actuator, "operating_point": op},
+        state_scale=scale,
         notes=(
             f"tire model: {tire}",
             "the cylinder carries F_0 = share*m_s*g statically; actuator_force is the "
@@ -172,10 +177,6 @@ def _actuator_of(plant: Plant) -> ActuatorParams:
             "plant.params or wrong state count); build it with hydraulic_quarter_car()"
         )
     return act
-
-
-def _rk4_gain(z: np.ndarray) -> np.ndarray:
-    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
 
 
 def stiffness_survey(plant: Plant, *, stroke_fraction: float = 0.5) -> dict[str, Any]:
@@ -230,51 +231,6 @@ def stiffness_survey(plant: Plant, *, stroke_fraction: float = 0.5) -> dict[str,
     }
 
 
-_LADDER = tuple(m * 10.0**e for e in range(-3, -8, -1) for m in (5.0, 2.0, 1.0))
-
-
-def recommended_step(plant: Plant) -> tuple[float, float]:
-    """Plant step ``dt`` for fixed-step RK4 and the force-loop period (s).
-
-    ``dt`` is the largest step of the ladder 5e-3, 2e-3, 1e-3, 5e-4, ... such that
-    (a) RK4 is stable, ``|R(lambda dt)| <= 1`` with ``R(z) = 1 + z + z^2/2 + z^3/6 +
-    z^4/24``, for every eigenvalue of :func:`stiffness_survey` (check valves open,
-    ports wide open near zero drop, pistons over half the travel limit), and
-    (b) the operating point's fastest mode is resolved, ``|lambda| dt <= 0.1``.
-    The period is the largest multiple of ``dt`` not above ``tau_v / 10`` (the
-    loop samples the valve it commands ten times per time constant; see
-    :mod:`suspension_ocp.control.force_loop` for the tracking this buys).
-
-    Parameters
-    ----------
-    plant : Plant
-        A plant from :func:`hydraulic_quarter_car`.
-
-    Returns
-    -------
-    dt : float
-        Plant integration step (s).
-    period : float
-        Force-loop (controller) period (s), a whole multiple of ``dt``.
-
-    Raises
-    ------
-    SimulationError
-        If the plant is not a hydraulic quarter car.
-    """
-    act = _actuator_of(plant)
-    survey = stiffness_survey(plant)
-    lam_stress = survey["stress"]
-    lam_op = survey["fastest_operating [1/s]"]
-    dt = _LADDER[-1]
-    for h in _LADDER:
-        if np.all(_rk4_gain(lam_stress * h) <= 1.0 + 1e-12) and lam_op * h <= 0.1:
-            dt = h
-            break
-    mult = max(1, int(math.floor(act.valve_time_constant / 10.0 / dt + 1e-9)))
-    return dt, mult * dt
-
-
 def actuator_report(
     vehicle: VehicleParams | None = None, actuator: ActuatorParams | None = None
 ) -> dict[str, float]:
@@ -292,7 +248,8 @@ def actuator_report(
     dict
         Total and incremental push/pull, static force and load pressure, max
         velocity at the rated drop, hydraulic stiffness and natural frequency at
-        mid-stroke, fastest modes, recommended ``dt`` and force-loop period.
+        mid-stroke, fastest modes (the plant step is chosen by the simulator,
+        :func:`suspension_ocp.sim.steps.choose_step`).
     """
     vehicle = VehicleParams.paper() if vehicle is None else vehicle
     actuator = ActuatorParams.paper() if actuator is None else actuator
@@ -300,7 +257,6 @@ def actuator_report(
     op = plant.params["operating_point"]
     coeff = valve_coefficients(actuator, op)
     survey = stiffness_survey(plant)
-    dt, period = recommended_step(plant)
     lin_eig = survey["operating_point"]
     hyd_mode = lin_eig[np.argmax(np.abs(lin_eig.imag))]
     return {
@@ -320,6 +276,4 @@ def actuator_report(
         "coupled_hydraulic_mode [Hz]": float(abs(hyd_mode)) / (2 * math.pi),
         "fastest_mode_operating [1/s]": survey["fastest_operating [1/s]"],
         "fastest_mode_stress [1/s]": survey["fastest_stress [1/s]"],
-        "recommended_dt [s]": dt,
-        "recommended_period [s]": period,
     }

@@ -12,8 +12,12 @@ and in discrete time, sampled every ``period`` seconds::
       y[k] = C x[k] + D u[k] + F w[k]
 
 with ``u`` the control input(s) and ``w`` the disturbance(s) (the road, or a
-controller's reference). :meth:`LinearSystem.discretize` is the package's one
-discretisation; the system converts to a python-control ``StateSpace`` and back.
+controller's reference). A discrete system may be *lifted* over ``ticks``
+sub-samples of its period (a multi-rate controller, or the plant as such a
+controller sees it): its inputs and outputs then stack the signals of each
+tick, tick by tick, and their labels start with ``"tick<j>."``.
+:meth:`LinearSystem.discretize` is the package's one discretisation; the
+system converts to a python-control ``StateSpace`` and back.
 """
 
 from __future__ import annotations
@@ -62,6 +66,10 @@ class LinearSystem:
     period : float or None
         Sampling period (s) of a discrete-time system; ``None`` (default) for
         continuous time.
+    ticks : int
+        Sub-samples per period of a lifted system (default 1, not lifted): its
+        inputs and outputs stack ``ticks`` copies of the signals, tick by tick,
+        at ``period / ticks`` apart. Only discrete systems are lifted.
     """
 
     A: np.ndarray
@@ -75,6 +83,7 @@ class LinearSystem:
     disturbance_names: tuple[str, ...]
     output_names: tuple[str, ...]
     period: float | None = None
+    ticks: int = 1
 
     def __post_init__(self) -> None:
         nx, nu = len(self.state_names), len(self.input_names)
@@ -93,6 +102,14 @@ class LinearSystem:
         if self.period is not None:
             object.__setattr__(self, "period", check_number(
                 "period", self.period, "s", error=SuspensionOCPError))
+        k = self.ticks
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+            raise SuspensionOCPError(f"ticks must be an integer >= 1; got {k!r}")
+        if k > 1 and (self.period is None or nu % k or ny % k):
+            raise SuspensionOCPError(
+                f"a lifted system (ticks = {k}) must be discrete with inputs and outputs "
+                f"stacked per tick; got period {self.period}, {nu} inputs, {ny} outputs"
+            )
 
     @property
     def is_discrete(self) -> bool:

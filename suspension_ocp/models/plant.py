@@ -51,6 +51,11 @@ class Plant:
         Modelling choices a user should know, e.g. departures from the paper.
     disturbance_names : tuple of str
         Labels of ``w``, default :data:`ROAD_SIGNALS` (``z_r`` in m, ``dz_r`` in m/s).
+    state_scale : ndarray, optional
+        Typical magnitude of each state, in its unit (e.g. the supply pressure for
+        a chamber pressure, the spool travel for the spool): implicit integrators
+        solve their linear systems in ``x / state_scale`` so that states of
+        different units are of order one. Default: ones.
     jacobians : casadi.Function
         ``(x, u, w) -> (A, B, E, C, D, F)``, the Jacobians of ``dynamics`` in
         ``x``, ``u``, ``w`` and of ``outputs`` in ``x``, ``u``, ``w``; built from
@@ -68,6 +73,7 @@ class Plant:
     params: Mapping[str, Any]
     notes: tuple[str, ...] = ()
     disturbance_names: tuple[str, ...] = ROAD_SIGNALS
+    state_scale: np.ndarray | None = None
     jacobians: ca.Function = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -87,6 +93,14 @@ class Plant:
         object.__setattr__(self, "jacobians", jac)
         object.__setattr__(self, "x_eq", np.asarray(self.x_eq, float).ravel())
         object.__setattr__(self, "u_eq", np.asarray(self.u_eq, float).ravel())
+        scale = (np.ones(self.n_states) if self.state_scale is None
+                 else np.asarray(self.state_scale, float).ravel())
+        if scale.size != self.n_states or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            raise SuspensionOCPError(
+                f"plant {self.name!r}: state_scale must hold {self.n_states} finite values "
+                f"> 0 (a typical magnitude per state, in its unit); got {scale}"
+            )
+        object.__setattr__(self, "state_scale", scale)
 
     @property
     def n_states(self) -> int:

@@ -1,27 +1,36 @@
 """One simulator for every plant and controller.
 
-The closed loop is one CasADi graph: a controller-period step (measure,
-controller step, ``n_sub`` fixed RK4 steps of the plant) wrapped with
-``mapaccum`` (:func:`rollout_function`). ``simulate`` evaluates that graph
-over blocks of :data:`BLOCK_PERIODS` periods, carrying the state from block
-to block, because building one ``mapaccum`` costs time linear in its length;
-the whole-run graph is there for gradients, batching and code generation.
+The closed loop is one CasADi graph: a controller-frame step (measure,
+controller step, plant steps) wrapped with ``mapaccum``
+(:func:`rollout_function`). ``simulate`` evaluates that graph over blocks of
+:data:`BLOCK_PERIODS` frames, carrying the state from block to block,
+because building one ``mapaccum`` costs time linear in its length; the
+whole-run graph is there for gradients, batching and code generation.
 
 Timing: at sample ``k`` the controller sees ``y_k = outputs(x_k, u_{k-1}, w_k)``
 (the measurement taken under the previous command, so there is no algebraic
 loop through the accelerometer), computes ``u_k`` and holds it for one
 period. The road is piecewise linear between plant steps, so its height and
-velocity are exact at every RK4 stage.
+velocity are exact at every stage of the plant step.
 
-Builders: :func:`rk4_step` is the plant step, :func:`closed_loop_step` one
-controller period over ``n_sub`` plant steps (its graph takes the plant step
-as an argument, so another integrator plugs in there), :func:`rollout_function`
-many periods. :func:`simulate` runs in named stages: check the pair and the
-step ratio (``_check_pair``), sample the road onto the plant grid
-(``_sample_road``), build the reference and noise matrices padded to whole
-blocks (``_reference_matrix``, ``_block_inputs``), roll out the cached blocks
-(``_block``, ``_roll_out``), assemble the arrays (``_assemble``) and build the
-result with its metadata and metrics (``_metadata``, ``_result``).
+Rates: a single-rate controller is stepped once per frame (its ``period``);
+a multi-rate cascade (:func:`~suspension_ocp.control.base.cascade` with
+``outer.period = k inner.period``) runs its outer block once per frame on the
+first tick's measurement and its inner block at each of the ``k`` ticks, the
+plant measured at every tick (``y_j = outputs(x_j, u_{j-1}, w_j)``). Each
+tick holds ``n_sub / k`` plant steps of the chosen integrator
+(:mod:`~suspension_ocp.sim.integrators`); the plant step is ``dt`` or, with
+``dt=None``, the one :func:`~suspension_ocp.sim.steps.choose_step` finds by
+a convergence check.
+
+Builders: :func:`closed_loop_step` is one frame over ``n_sub`` plant steps,
+:func:`rollout_function` many frames. :func:`simulate` runs in named stages:
+check the pair and the step ratio (``_check_pair``), sample the road onto the
+plant grid (``_sample_road``), build the reference and noise matrices padded
+to whole blocks (``_reference_matrix``, ``_block_inputs``), roll out the
+cached blocks (``_block``, ``_roll_out``), assemble the arrays (``_assemble``)
+and build the result with its metadata and metrics (``_metadata``,
+``_result``).
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ import dataclasses
 import functools
 import math
 import time as _time
+import warnings
 from collections import OrderedDict
 from collections.abc import Mapping
 from typing import Any, NamedTuple
@@ -38,53 +48,25 @@ import casadi as ca
 import numpy as np
 
 from ..control.base import Controller
-from ..exceptions import ControllerError, SimulationError
+from ..exceptions import ControllerError, SimulationError, SimulationWarning
 from ..labels import is_force_demand, plain_labels
 from ..models.plant import Plant
 from ..road import RoadProfile
 from ..validation import check_number
 from ..version import __version__
+from .integrators import PlantStepper, plant_stepper, resolve_integrator, rk4_step
 from .result import SimulationResult
 
 __all__ = [
     "simulate", "closed_loop_step", "rk4_step", "rollout_function", "BLOCK_PERIODS",
-    "JIT_OPTIONS",
+    "JIT_OPTIONS", "MIN_STEP",
 ]
 
 _CACHE: OrderedDict[tuple, tuple] = OrderedDict()
 _CACHE_SIZE = 32
 
-
-def rk4_step(plant: Plant, dt: float) -> ca.Function:
-    """One classical RK4 step of ``plant`` over ``dt`` with a linear road segment.
-
-    ``(x, u, z) -> x_next`` where ``z = [z_r at step start, dz_r over the step]``.
-
-    Parameters
-    ----------
-    plant : Plant
-        The plant whose ``dynamics`` Function is integrated.
-    dt : float
-        Step (s).
-
-    Returns
-    -------
-    casadi.Function
-    """
-    x = ca.SX.sym("x", plant.n_states)
-    u = ca.SX.sym("u", plant.n_inputs)
-    z = ca.SX.sym("z", 2)
-    f = plant.dynamics
-
-    def w(c: float) -> ca.SX:
-        return ca.vertcat(z[0] + c * dt * z[1], z[1])
-
-    k1 = f(x, u, w(0.0))
-    k2 = f(x + dt / 2 * k1, u, w(0.5))
-    k3 = f(x + dt / 2 * k2, u, w(0.5))
-    k4 = f(x + dt * k3, u, w(1.0))
-    x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("rk4", [x, u, z], [x_next], ["x", "u", "z"], ["x_next"])
+MIN_STEP = 1e-5
+"""Smallest plant step (s) taken without a warning; the step chooser never goes below it."""
 
 
 JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
@@ -92,36 +74,43 @@ JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"
 
 
 def closed_loop_step(
-    plant: Plant, controller: Controller, dt: float, n_sub: int, *, compile: bool = False
+    plant: Plant, controller: Controller, dt: float, n_sub: int, *, compile: bool = False,
+    integrator: str = "auto",
 ) -> ca.Function:
-    """The closed loop over one controller period, as one CasADi Function.
+    """The closed loop over one controller frame, as one CasADi Function.
 
-    Inputs ``(xp, xc, u_prev, Z, r, noise)`` with ``Z`` of shape (2, n_sub)
-    (road height at each plant step start and road velocity over it) and
-    ``noise`` (n_y) added to the measurement the controller reads; outputs
-    ``(xp_next, xc_next, u, Y, X, aux)`` with ``Y``, ``X`` of shape
-    (n, n_sub): outputs and states at each plant step start. With
-    ``compile=True`` the Function is generated as C and compiled by the
-    system's C compiler (CasADi JIT, :data:`JIT_OPTIONS`).
+    Inputs ``(xp, xc, u_prev, Z, r, noise)`` with ``u_prev`` (n_u, ticks) the
+    previous frame's commands (its last column is the command still applied),
+    ``Z`` of shape (2, n_sub) (road height at each plant step start and road
+    velocity over it) and ``noise`` (n_y, ticks) added to the measurement the
+    controller reads at each tick; outputs ``(xp_next, xc_next, u, Y, X, aux)``
+    with ``u`` (n_u, ticks) and ``aux`` (n_aux, ticks) per tick and ``Y``, ``X``
+    of shape (n, n_sub): outputs and states at each plant step start. For a
+    single-rate controller ``ticks = 1``. With ``compile=True`` the Function
+    is generated as C and compiled by the system's C compiler (CasADi JIT,
+    :data:`JIT_OPTIONS`).
 
     Parameters
     ----------
     plant : Plant
         The plant.
     controller : Controller
-        Built for ``plant``.
+        Built for ``plant``, single- or multi-rate.
     dt : float
         Plant step (s).
     n_sub : int
-        Plant steps per controller period.
+        Plant steps per controller frame (``controller.period``), a multiple of
+        ``controller.ticks``.
     compile : bool
         Compile the Function to C.
+    integrator : str
+        Plant integrator, one of :data:`~suspension_ocp.sim.integrators.INTEGRATORS`.
 
     Returns
     -------
     casadi.Function
     """
-    args = _period_graph(plant, controller, rk4_step(plant, dt), n_sub)
+    args = _period_graph(plant, controller, plant_stepper(plant, dt, integrator), n_sub)
     if not compile:
         return ca.Function(*args)
     try:
@@ -136,33 +125,69 @@ def closed_loop_step(
     return fun
 
 
-def _period_graph(
-    plant: Plant, controller: Controller, plant_step: ca.Function, n_sub: int
-) -> tuple[Any, ...]:
-    """The arguments of ``casadi.Function`` for one controller period.
+def _plant_steps(plant: Plant, stepper: PlantStepper, x: Any, u: Any, Z: Any,
+                 cols: range, ys: list, xs: list) -> Any:
+    """The plant over the steps ``cols`` of ``Z`` under the held command ``u``.
 
-    ``plant_step`` is any ``(x, u, z) -> x_next`` Function over one plant step
-    with ``z = [z_r at step start, dz_r over the step]``, :func:`rk4_step`
-    today: the seam where another integrator plugs in.
+    ``prepare`` (the ROS2 Jacobian and its factorisation) runs at every step:
+    ROS2 keeps order 2 with an older Jacobian (a W-method) but is L-stable only
+    for the Jacobian of the step's own start, and a check valve can open between
+    two steps of a tick. At the designs' step (one plant step per tick) this
+    costs nothing. The outputs and states at each step start are appended to
+    ``ys`` and ``xs``.
     """
-    xp = ca.SX.sym("xp", plant.n_states)
-    xc = ca.SX.sym("xc", controller.n_states)
-    u_prev = ca.SX.sym("u_prev", plant.n_inputs)
-    Z = ca.SX.sym("Z", 2, n_sub)
-    r = ca.SX.sym("r", len(controller.reference_names))
-    noise = ca.SX.sym("noise", len(plant.output_names))
-    y_meas = plant.outputs(xp, u_prev, Z[:, 0]) + noise
-    xc_next, u, aux = controller.step(xc, y_meas, r)
-    x = xp
-    ys, xs = [], []
-    for j in range(n_sub):
+    for j in cols:
         xs.append(x)
         ys.append(plant.outputs(x, u, Z[:, j]))
-        x = plant_step(x, u, Z[:, j])
+        x = stepper.advance(x, u, Z[:, j], stepper.prepare(x, u, Z[:, j]))
+    return x
+
+
+def _period_graph(
+    plant: Plant, controller: Controller, stepper: PlantStepper, n_sub: int
+) -> tuple[Any, ...]:
+    """The arguments of ``casadi.Function`` for one controller frame.
+
+    ``stepper`` is the plant integrator (:func:`~suspension_ocp.sim.integrators.plant_stepper`).
+    A single-rate controller is stepped once on the first measurement; a
+    multi-rate cascade runs its outer block there and its inner block at each
+    tick, on that tick's measurement.
+    """
+    k = controller.ticks
+    m = n_sub // k
+    xp = ca.SX.sym("xp", plant.n_states)
+    xc = ca.SX.sym("xc", controller.n_states)
+    u_prev = ca.SX.sym("u_prev", plant.n_inputs, k)
+    Z = ca.SX.sym("Z", 2, n_sub)
+    r = ca.SX.sym("r", len(controller.reference_names))
+    noise = ca.SX.sym("noise", len(plant.output_names), k)
+    ys: list = []
+    xs: list = []
+    if k == 1:
+        y_meas = plant.outputs(xp, u_prev[:, 0], Z[:, 0]) + noise[:, 0]
+        xc_next, u, aux = controller.step(xc, y_meas, r)
+        x = _plant_steps(plant, stepper, xp, u, Z, range(n_sub), ys, xs)
+    else:
+        outer, inner = controller.blocks
+        xo, xi = xc[:outer.n_states], xc[outer.n_states:]
+        x, u_last = xp, u_prev[:, k - 1]
+        commands, auxs = [], []
+        for j in range(k):
+            y_j = plant.outputs(x, u_last, Z[:, j * m]) + noise[:, j]
+            if j == 0:
+                xo_next, u_outer, aux_o = outer.step(xo, y_j, r)
+            xi, u_last, aux_i = inner.step(xi, y_j, u_outer)
+            commands.append(u_last)
+            auxs.append(ca.vertcat(u_outer, aux_o, aux_i))
+            x = _plant_steps(plant, stepper, x, u_last, Z, range(j * m, (j + 1) * m), ys, xs)
+        xc_next, u, aux = ca.vertcat(xo_next, xi), ca.horzcat(*commands), ca.horzcat(*auxs)
+    # Common subexpressions (the plant's Jacobian shares most of its terms with the
+    # dynamics) merged once: a fifth fewer operations, the same values.
+    outputs = ca.cse([x, xc_next, u, ca.horzcat(*ys), ca.horzcat(*xs), aux])
     return (
         "closed_loop_step",
         [xp, xc, u_prev, Z, r, noise],
-        [x, xc_next, u, ca.horzcat(*ys), ca.horzcat(*xs), aux],
+        outputs,
         ["xp", "xc", "u_prev", "Z", "r", "noise"],
         ["xp_next", "xc_next", "u", "Y", "X", "aux"],
     )
@@ -176,14 +201,15 @@ def rollout_function(
     n_periods: int,
     *,
     compile: bool = False,
+    integrator: str = "auto",
 ) -> ca.Function:
-    """The closed loop over ``n_periods`` controller periods as one CasADi graph.
+    """The closed loop over ``n_periods`` controller frames as one CasADi graph.
 
     ``(xp0, xc0, u_prev0, Z, R, NOISE) -> (XP, XC, U, Y, X, AUX)`` built with
     ``mapaccum`` over :func:`closed_loop_step`; differentiable with respect to
     every input. Building it costs time linear in ``n_periods`` (about 40 us
     each), so :func:`simulate` evaluates a block of :data:`BLOCK_PERIODS`
-    periods repeatedly instead of one graph of the whole run.
+    frames repeatedly instead of one graph of the whole run.
 
     Parameters
     ----------
@@ -194,38 +220,42 @@ def rollout_function(
     dt : float
         Plant step (s).
     n_sub : int
-        Plant steps per controller period.
+        Plant steps per controller frame.
     n_periods : int
-        Controller periods of the roll-out.
+        Controller frames of the roll-out.
     compile : bool
-        Compile the period step to C.
+        Compile the frame step to C.
+    integrator : str
+        Plant integrator, one of :data:`~suspension_ocp.sim.integrators.INTEGRATORS`.
 
     Returns
     -------
     casadi.Function
     """
-    step = closed_loop_step(plant, controller, dt, n_sub, compile=compile)
+    step = closed_loop_step(plant, controller, dt, n_sub, compile=compile,
+                            integrator=integrator)
     return step.mapaccum("rollout", n_periods, [0, 1, 2], [0, 1, 2])
 
 
 BLOCK_PERIODS = 1000
-"""Controller periods per roll-out block evaluated by :func:`simulate`."""
+"""Controller frames per roll-out block evaluated by :func:`simulate`."""
 
 
 def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int,
-           compile: bool) -> ca.Function:
+           compile: bool, integrator: str) -> ca.Function:
     """The roll-out Function of one block, built once per process and reused.
 
     Keyed by the identity of ``plant`` and ``controller`` (kept alive by the
-    cache so that an id cannot be reused) and the grid; at most
+    cache so that an id cannot be reused), the grid and the integrator; at most
     :data:`_CACHE_SIZE` entries, least recently used dropped first.
     """
-    key = (id(plant), id(controller), dt, n_sub, n_periods, compile)
+    key = (id(plant), id(controller), dt, n_sub, n_periods, compile, integrator)
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is plant and hit[1] is controller:
         _CACHE.move_to_end(key)
         return hit[2]
-    fun = rollout_function(plant, controller, dt, n_sub, n_periods, compile=compile)
+    fun = rollout_function(plant, controller, dt, n_sub, n_periods, compile=compile,
+                           integrator=integrator)
     _CACHE[key] = (plant, controller, fun)
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
@@ -256,7 +286,7 @@ class _BlockInputs(NamedTuple):
     reference: np.ndarray
     """(n_r, n_blocks * block) controller reference, the last one held past the end."""
     noise: np.ndarray
-    """(n_y, n_blocks * block) measurement noise."""
+    """(n_y, n_blocks * block * ticks) measurement noise, one column per measurement."""
     block: int
     n_blocks: int
 
@@ -264,7 +294,8 @@ class _BlockInputs(NamedTuple):
 def _check_pair(plant: Plant, controller: Controller, dt: float) -> int:
     """Check that ``controller`` drives ``plant`` at a whole number of steps ``dt``.
 
-    Returns the plant steps per controller period, ``n_sub``.
+    Returns the plant steps per controller frame, ``n_sub`` (a whole number of
+    steps per tick of the fastest block).
     """
     if controller.measurement_names != plant.output_names:
         raise ControllerError(
@@ -286,14 +317,16 @@ def _check_pair(plant: Plant, controller: Controller, dt: float) -> int:
             f"plant {plant.name!r} takes {list(plant.input_names)}; the labels must match"
             + hint
         )
-    ratio = controller.period / dt
-    n_sub = int(round(ratio))
-    if n_sub < 1 or abs(ratio - n_sub) > 1e-9 * max(1.0, ratio):
+    ratio = controller.tick_period / dt
+    m = int(round(ratio))
+    if m < 1 or abs(ratio - m) > 1e-9 * max(1.0, ratio):
+        what = ("controller period" if controller.ticks == 1 else
+                "period of the fastest block (the inner tick)")
         raise SimulationError(
-            f"controller period {controller.period} s must be an integer multiple of "
+            f"{what} {controller.tick_period} s must be an integer multiple of "
             f"dt = {dt} s; choose dt = period / k"
         )
-    return n_sub
+    return m * controller.ticks
 
 
 def _check_road(road: Any) -> RoadProfile:
@@ -313,8 +346,9 @@ def _sample_road(road: Any, dt: float, period: float, n_sub: int,
     """The road on the plant grid over the run's whole controller periods.
 
     The road is linear between its samples, so the segments' heights and
-    slopes are exact at every RK4 stage. ``duration`` (s, default the road's)
-    is rounded down to whole periods and must not run past the road.
+    slopes are exact at every stage of the plant step. ``duration`` (s,
+    default the road's) is rounded down to whole periods and must not run past
+    the road.
     """
     road = _check_road(road)
     road_end = road.duration
@@ -359,7 +393,10 @@ def _reference_matrix(controller: Controller, reference: Any, n_ctrl: int) -> np
 
 def _noise_matrix(plant: Plant, sensor_noise: Mapping[str, float] | None,
                   rng: np.random.Generator | None, n_periods: int) -> np.ndarray:
-    """(n_y, n_periods) measurement noise: zero, or white with the given std per output."""
+    """(n_y, n_periods) measurement noise: zero, or white with the given std per output.
+
+    One column per measurement the controller takes (per tick of a multi-rate one).
+    """
     out = np.zeros((len(plant.output_names), n_periods))
     if not sensor_noise:
         return out
@@ -375,13 +412,14 @@ def _noise_matrix(plant: Plant, sensor_noise: Mapping[str, float] | None,
 
 def _block_inputs(plant: Plant, road: _RoadOnGrid, reference: np.ndarray, n_sub: int,
                   sensor_noise: Mapping[str, float] | None,
-                  rng: np.random.Generator | None) -> _BlockInputs:
+                  rng: np.random.Generator | None, ticks: int = 1) -> _BlockInputs:
     """Road segments, reference and noise of the run, padded to whole blocks.
 
     Every block has :data:`BLOCK_PERIODS` periods (or the whole run if
     shorter), so one cached Function serves them all; the padding periods run
     on a level road at the last height and are cut off by :func:`_assemble`.
-    The noise is drawn for the padded length, output by output.
+    The noise is drawn for the padded length, output by output, one sample
+    per measurement (``ticks`` per frame).
     """
     n_ctrl = road.n_ctrl
     block = min(BLOCK_PERIODS, n_ctrl)
@@ -392,62 +430,73 @@ def _block_inputs(plant: Plant, road: _RoadOnGrid, reference: np.ndarray, n_sub:
         level = np.vstack([np.full(pad * n_sub, road.height[-1]), np.zeros(pad * n_sub)])
         Z = np.hstack([Z, level])
         R = np.hstack([R, np.repeat(R[:, -1:], pad, axis=1)])
-    noise = _noise_matrix(plant, sensor_noise, rng, n_blocks * block)
+    noise = _noise_matrix(plant, sensor_noise, rng, n_blocks * block * ticks)
     return _BlockInputs(Z, R, noise, block, n_blocks)
 
 
 def _roll_out(fun: ca.Function, inputs: _BlockInputs, n_sub: int,
-              start: tuple[Any, Any, Any]) -> tuple[list[tuple[np.ndarray, ...]], float]:
+              start: tuple[Any, Any, Any],
+              ticks: int = 1) -> tuple[list[tuple[np.ndarray, ...]], float]:
     """Evaluate ``fun`` block after block, carrying the state; stop at a non-finite state.
 
-    ``start`` is ``(plant state, controller state, previous command)``.
+    ``start`` is ``(plant state, controller state, previous command)``; the
+    command is carried as the last frame's ``ticks`` commands.
     Returns the ``(U, Y, X, AUX)`` arrays of each block evaluated and the wall
     time of the loop (s).
     """
     block = inputs.block
     xp, xc, up = start
+    up = np.tile(np.asarray(up, float).reshape(-1, 1), (1, ticks))
     chunks: list[tuple[np.ndarray, ...]] = []
     t0 = _time.perf_counter()
     for b in range(inputs.n_blocks):
         cols = slice(b * block * n_sub, (b + 1) * block * n_sub)
         periods = slice(b * block, (b + 1) * block)
+        noise = slice(b * block * ticks, (b + 1) * block * ticks)
         XP, XC, U, Y, X, AUX = fun(xp, xc, up, inputs.segments[:, cols],
-                                   inputs.reference[:, periods], inputs.noise[:, periods])
+                                   inputs.reference[:, periods], inputs.noise[:, noise])
         X = np.array(X)
         chunks.append((np.array(U), np.array(Y), X, np.array(AUX)))
         if not np.all(np.isfinite(X)):
             break
-        xp, xc, up = XP[:, -1], XC[:, -1], U[:, -1]
+        xp, xc, up = XP[:, -1], XC[:, -1], U[:, U.shape[1] - ticks:]
     return chunks, _time.perf_counter() - t0
 
 
 def _assemble(chunks: list[tuple[np.ndarray, ...]], plant: Plant, controller: Controller,
-              n_ctrl: int, n_sub: int, block: int, dt: float) -> tuple[np.ndarray, ...]:
+              n_ctrl: int, n_sub: int, block: int, dt: float,
+              integrator: str) -> tuple[np.ndarray, ...]:
     """States, outputs, held commands and aux on the plant grid, padding cut off.
 
-    Returns ``(X, Y, U, A)``, each (n_plant, n). Raises SimulationError with the
-    time of the first non-finite state.
+    Returns ``(X, Y, U, A)``, each (n_plant, n); commands and aux are held over
+    the plant steps of their tick. Raises SimulationError with the time of the
+    first non-finite state.
     """
     n_plant = n_ctrl * n_sub
+    k = controller.ticks
     U, Y, X, AUX = (np.hstack([c[i] for c in chunks]) for i in range(4))
     X = X.T[:n_plant]
     Y = Y.T[:n_plant]
-    n_done = len(chunks) * block
-    U = np.repeat(U.reshape(plant.n_inputs, n_done).T[:n_ctrl], n_sub, axis=0)
-    A = np.repeat(AUX.reshape(len(controller.aux_names), n_done).T[:n_ctrl], n_sub, axis=0)
+    n_done = len(chunks) * block * k
+    m = n_sub // k
+    U = np.repeat(U.reshape(plant.n_inputs, n_done).T[:n_ctrl * k], m, axis=0)
+    A = np.repeat(AUX.reshape(len(controller.aux_names), n_done).T[:n_ctrl * k], m, axis=0)
     bad = ~np.all(np.isfinite(X), axis=1)
     if bad.any():
         k = int(np.argmax(bad))
+        hint = ("integrator='ros2' (stiff-stable) or a smaller dt" if integrator == "rk4"
+                else "a smaller dt")
         raise SimulationError(
-            f"integration failed at t = {k * dt:.6g} s: the state became NaN or inf; "
-            f"reduce dt (now {dt} s) or check the parameters"
+            f"integration failed at t = {k * dt:.6g} s: the state became NaN or inf "
+            f"(integrator {integrator!r}, dt = {dt} s); try {hint}, or check the parameters"
         )
     return X, Y, U, A
 
 
 def _metadata(plant: Plant, controller: Controller, road: RoadProfile, *, dt: float,
               duration: float, wall: float, compile: bool,
-              sensor_noise: Mapping[str, float] | None) -> dict[str, Any]:
+              sensor_noise: Mapping[str, float] | None, integrator: dict[str, str],
+              step_choice: dict[str, Any] | None) -> dict[str, Any]:
     """What the run was: package, plant, parameters, controller, road, steps, limits.
 
     ``travel_limit_m``, ``static_wheel_load_N`` and ``dt_s`` are what
@@ -464,7 +513,12 @@ def _metadata(plant: Plant, controller: Controller, road: RoadProfile, *, dt: fl
         "controller_settings": dict(controller.settings),
         "road": {"name": road.name, "speed_m_s": road.speed, **road.metadata},
         "dt_s": dt,
+        "integrator": integrator["used"],
+        "integrator_requested": integrator["requested"],
+        "step_choice": step_choice or {"how": "dt given by the caller"},
         "controller_period_s": controller.period,
+        "controller_ticks": controller.ticks,
+        "controller_tick_period_s": controller.tick_period,
         "duration_s": duration,
         "travel_limit_m": vehicle.travel_limit,
         "static_wheel_load_N": vehicle.static_wheel_load,
@@ -488,12 +542,39 @@ def _result(plant: Plant, controller: Controller, road: _RoadOnGrid,
     return dataclasses.replace(result, metrics=result.compute_metrics())
 
 
+def _plant_step_for(plant: Plant, controller: Controller, dt: float | None,
+                    integrator: str) -> tuple[float, str, dict[str, Any] | None]:
+    """The plant step and integrator of a run: the caller's, or the chooser's.
+
+    ``dt=None`` asks :func:`~suspension_ocp.sim.steps.choose_step` (cached per
+    plant and controller); a step the caller gives below :data:`MIN_STEP`
+    runs, with a :class:`~suspension_ocp.exceptions.SimulationWarning`.
+    """
+    used = resolve_integrator(plant, integrator)
+    if dt is None:
+        from .steps import choose_step
+
+        choice = choose_step(plant, controller, integrator=used)
+        return choice.dt, used, choice.to_dict()
+    dt = _check_number("dt", dt, "seconds")
+    if dt < MIN_STEP * (1.0 - 1e-9):
+        warnings.warn(
+            f"dt = {dt:g} s is below {MIN_STEP:g} s: the run will be slow and use much "
+            f"memory ({controller.period / dt:.0f} plant steps per controller frame). A stiff "
+            "plant does not need it with integrator='ros2' (or 'auto'); dt=None chooses the "
+            "step by a convergence check",
+            SimulationWarning, stacklevel=3,
+        )
+    return dt, used, None
+
+
 def simulate(
     plant: Plant,
     controller: Controller,
     road: RoadProfile,
     *,
-    dt: float = 1e-3,
+    dt: float | None = None,
+    integrator: str = "auto",
     duration: float | None = None,
     x0: Any = None,
     reference: Any = None,
@@ -508,16 +589,25 @@ def simulate(
     plant : Plant
         E.g. :func:`~suspension_ocp.models.quarter_car.quarter_car`.
     controller : Controller
-        Built for this plant (its measurement labels are the plant's outputs).
+        Built for this plant (its measurement labels are the plant's outputs);
+        single-rate or a multi-rate cascade.
     road : RoadProfile
         Road height as the vehicle meets it, from
         :func:`~suspension_ocp.road.iso8608_road`,
         :func:`~suspension_ocp.road.bump_road`,
         :func:`~suspension_ocp.road.measured_road`,
         :func:`~suspension_ocp.road.flat_road` or built directly.
-    dt : float
-        Fixed RK4 step (s), default 1 ms. The controller period must be an
-        integer multiple of it.
+    dt : float, optional
+        Fixed plant step (s); the period of the controller's fastest block must
+        be an integer multiple of it. Default: chosen by
+        :func:`~suspension_ocp.sim.steps.choose_step` (a convergence check on a
+        probe record, cached per plant and controller; recorded in
+        ``metadata["step_choice"]``). A step below :data:`MIN_STEP` warns.
+    integrator : str
+        Plant integrator (:data:`~suspension_ocp.sim.integrators.INTEGRATORS`):
+        ``"auto"`` (default: ``"exact"`` for an affine plant, ``"ros2"``
+        otherwise), ``"rk4"``, ``"ros2"`` or ``"exact"``; the one used is
+        ``metadata["integrator"]``.
     duration : float, optional
         Simulated time (s); default the road's duration. It is rounded down
         to a whole number of controller periods.
@@ -529,8 +619,9 @@ def simulate(
     sensor_noise : mapping, optional
         Standard deviation of white measurement noise per plant output, in that
         output's unit, e.g. ``{"body_accel": 0.05, "suspension_deflection": 1e-4}``;
-        drawn once per controller sample and added to what the controller reads
-        (the plant and the logged outputs stay noiseless).
+        drawn once per controller sample (per tick of a multi-rate controller)
+        and added to what the controller reads (the plant and the logged
+        outputs stay noiseless).
     rng : numpy.random.Generator, optional
         Source of the noise; required with ``sensor_noise``.
     compile : bool
@@ -550,18 +641,22 @@ def simulate(
     ControllerError
         If ``controller`` was built for another plant.
     SimulationError
-        For a ``road`` that is not a ``RoadProfile``, a bad step, duration,
-        ``x0``, ``reference`` or noise request, or a failed integration.
+        For a ``road`` that is not a ``RoadProfile``, a bad step, integrator,
+        duration, ``x0``, ``reference`` or noise request, a failed
+        integration, or (``dt=None``) no step that passes the convergence check.
     """
-    dt = _check_number("dt", dt, "seconds")
+    dt, used, choice = _plant_step_for(plant, controller, dt, integrator)
     n_sub = _check_pair(plant, controller, dt)
     grid = _sample_road(road, dt, controller.period, n_sub, duration)
     xp0 = _initial_state(plant, x0)
     R = _reference_matrix(controller, reference, grid.n_ctrl)
-    inputs = _block_inputs(plant, grid, R, n_sub, sensor_noise, rng)
-    fun = _block(plant, controller, dt, n_sub, inputs.block, bool(compile))
-    chunks, wall = _roll_out(fun, inputs, n_sub, (xp0, controller.x0, plant.u_eq))
-    signals = _assemble(chunks, plant, controller, grid.n_ctrl, n_sub, inputs.block, dt)
+    k = controller.ticks
+    inputs = _block_inputs(plant, grid, R, n_sub, sensor_noise, rng, k)
+    fun = _block(plant, controller, dt, n_sub, inputs.block, bool(compile), used)
+    chunks, wall = _roll_out(fun, inputs, n_sub, (xp0, controller.x0, plant.u_eq), k)
+    signals = _assemble(chunks, plant, controller, grid.n_ctrl, n_sub, inputs.block, dt, used)
     metadata = _metadata(plant, controller, road, dt=dt, duration=grid.n_ctrl * n_sub * dt,
-                         wall=wall, compile=compile, sensor_noise=sensor_noise)
+                         wall=wall, compile=compile, sensor_noise=sensor_noise,
+                         integrator={"used": used, "requested": integrator},
+                         step_choice=choice)
     return _result(plant, controller, grid, signals, metadata)

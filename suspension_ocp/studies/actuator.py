@@ -53,14 +53,16 @@ import numpy as np
 from ..control.base import cascade, make_controller
 from ..control.force_loop import force_loop
 from ..exceptions import ParameterError
-from ..models.coupled import actuator_report, hydraulic_quarter_car, recommended_step
+from ..models.coupled import actuator_report, hydraulic_quarter_car
 from ..models.hydraulic.chamber import hydraulic_expressions, operating_point
 from ..models.hydraulic.params import ActuatorParams
 from ..params import VehicleParams
 from ..road import flat_road
 from ..sim.result import SimulationResult
 from ..sim.simulate import simulate
+from ..sim.steps import choose_step
 from ..validation import check_number
+from .designs import FORCE_LOOP_GAIN, FORCE_LOOP_PERIOD
 
 __all__ = [
     "STEP_TIME",
@@ -119,6 +121,9 @@ def force_step_response(
     k_p: float = 300.0,
     step: float = 30e3,
     duration: float = 0.1,
+    period: float = FORCE_LOOP_PERIOD,
+    dt: float | None = None,
+    integrator: str = "auto",
 ) -> SimulationResult:
     """The force loop (27) tracking a step of the incremental force demand, flat road.
 
@@ -127,8 +132,11 @@ def force_step_response(
     ``dF_d/dt`` feedforward, which for a step is an impulse) makes the cylinder's
     incremental force ``F = A1 p_1 - A2 p_2 - B_p v_p - F_0`` follow it. By (27)
     the ideal response is ``F(t) = step (1 - exp(-k_p (t - STEP_TIME)))``: the
-    63 % rise time is ``1 / k_p``. The plant step and the loop period are
-    :func:`~suspension_ocp.models.coupled.recommended_step`.
+    63 % rise time is ``1 / k_p``. The loop runs every ``period`` (the designs'
+    :data:`~suspension_ocp.studies.designs.FORCE_LOOP_PERIOD` by default); the
+    plant step is, unless given, the one
+    :func:`~suspension_ocp.sim.steps.choose_step` finds for the force loop on
+    this plant.
 
     Parameters
     ----------
@@ -144,6 +152,13 @@ def force_step_response(
         defaults) the response is first order; beyond it the loop saturates.
     duration : float
         Simulated time (s), longer than :data:`STEP_TIME`.
+    period : float
+        Sampling period of the force loop (s).
+    dt : float, optional
+        Plant step (s), dividing ``period``; default chosen by
+        :func:`~suspension_ocp.sim.steps.choose_step`.
+    integrator : str
+        Plant integrator (:data:`~suspension_ocp.sim.integrators.INTEGRATORS`).
 
     Returns
     -------
@@ -167,13 +182,14 @@ def force_step_response(
             f"got {duration:g} s"
         )
     plant = hydraulic_quarter_car(vehicle, actuator)
-    dt, period = recommended_step(plant)
     inner = force_loop(plant, k_p=k_p, period=period, feedforward=False)
+    if dt is None:
+        dt = choose_step(plant, inner, integrator=integrator).dt
     outer = _step_demand(plant, level=step, t_on=STEP_TIME, period=period)
     controller = cascade(outer, inner, name="force_step_loop")
     # No duration= : the run ends at the last whole period within the road, which
     # ends at the last multiple of dt <= duration, i.e. the last whole period <= duration.
-    result = simulate(plant, controller, flat_road(duration, dt), dt=dt)
+    result = simulate(plant, controller, flat_road(duration, dt), dt=dt, integrator=integrator)
     meta = dict(result.metadata)
     meta["label"] = f"force loop, k_p = {k_p:g} 1/s"
     meta["force_step"] = {"k_p": float(k_p), "step": step, "step_time": STEP_TIME}
@@ -366,8 +382,11 @@ _REPORT_ROWS = (
      "hydraulic natural frequency, mid-stroke"),
     ("coupled_hydraulic_mode", "coupled_hydraulic_mode [Hz]", "Hz",
      "hydraulic mode of the coupled plant"),
-    ("recommended_dt", "recommended_dt [s]", "s", "recommended RK4 step"),
-    ("recommended_period", "recommended_period [s]", "s", "recommended force-loop period"),
+    ("fastest_mode_stress", "fastest_mode_stress [1/s]", "1/s",
+     "stiffest mode, check valves open (stiffness_survey)"),
+    ("force_loop_period", "force_loop_period [s]", "s", "force-loop period of the designs"),
+    ("plant_step", "plant_step [s]", "s",
+     "plant step chosen for the force loop (ROS2, convergence check)"),
 )
 
 
@@ -379,8 +398,11 @@ def report_text(
     Each row is ``key value unit description``, with the values of
     :func:`~suspension_ocp.models.coupled.actuator_report`: the total push and pull
     limits and the authority about the operating point, the velocity at full
-    spool and the rated drop, the hydraulic natural frequency at mid-stroke and
-    the recommended integration step and loop period.
+    spool and the rated drop, the hydraulic natural frequency at mid-stroke, the
+    stiffest mode, the designs' force-loop period and the plant step
+    :func:`~suspension_ocp.sim.steps.choose_step` finds for the force loop
+    (``k_p`` = :data:`~suspension_ocp.studies.designs.FORCE_LOOP_GAIN`, zero
+    demand) on this vehicle and actuator.
 
     Parameters
     ----------
@@ -392,6 +414,10 @@ def report_text(
     vehicle = VehicleParams.paper() if vehicle is None else vehicle
     actuator = ActuatorParams.paper() if actuator is None else actuator
     rep = actuator_report(vehicle, actuator)
+    plant = hydraulic_quarter_car(vehicle, actuator)
+    loop = force_loop(plant, k_p=FORCE_LOOP_GAIN, period=FORCE_LOOP_PERIOD)
+    rep["force_loop_period [s]"] = FORCE_LOOP_PERIOD
+    rep["plant_step [s]"] = choose_step(plant, loop).dt
     lines = [
         "hydraulic actuator (valve-controlled asymmetric cylinder, paper section 2.3)",
         f"  {'quantity':<28} {'value':>12} {'unit':<4}  description",

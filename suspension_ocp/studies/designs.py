@@ -11,10 +11,13 @@ Design choices (each one is printed in ``Design.notes``):
 - Force loop gain ``k_p = 300 1/s`` (time constant 3.3 ms): about 16 times the
   LQR's crossover (18 rad/s) and above the wheel-hop mode (133 rad/s), so the
   outer designs, made for an ideal force, keep their margins behind it.
-- Sampling: the hydraulic plant needs ``dt = 0.1 ms`` (check valves open:
-  eigenvalues near -2.5e4 1/s) and the force loop runs at 0.2 ms
-  (:func:`~suspension_ocp.models.coupled.recommended_step`); outer controllers
-  run at the same period. On the ideal-force car everything runs at 1 ms.
+- Sampling (docs/simulation.md): outer controllers at :data:`OUTER_PERIOD`
+  (1 ms, the paper's 1 kHz), the inner force loop at :data:`FORCE_LOOP_PERIOD`
+  (0.5 ms: its force step stays within 3 % of ``1/k_p``; at 1 ms it is 11 %
+  slow with 5 % overshoot), a multi-rate cascade. The plant step is chosen by
+  :func:`~suspension_ocp.sim.steps.choose_step` (ROS2, convergence check);
+  0.5 ms for the paper's vehicle. On the ideal-force car everything runs at
+  1 ms, integrated exactly.
 - LQR weights: :func:`~suspension_ocp.synthesis.lqr_tuning.search_lqr_weights` (the
   paper's NSGA-II stand-in) for class C at 10 m/s, used at every speed, as the
   paper uses one LQR for its speed sweep.
@@ -44,13 +47,19 @@ from ..synthesis.lqr import LQRResult, paper_lqr
 from ..synthesis.lqr_tuning import search_lqr_weights
 
 __all__ = ["Design", "DESIGNS", "build_design", "design_names", "FORCE_LOOP_GAIN",
-           "tuned_lqr"]
+           "OUTER_PERIOD", "FORCE_LOOP_PERIOD", "tuned_lqr"]
 
 FORCE_LOOP_GAIN = 300.0
 """k_p of the inner force loop (27) (1/s); see the module docstring."""
 
 IDEAL_PERIOD = 1e-3
 """Controller period and integration step on the ideal-force quarter car (s)."""
+
+OUTER_PERIOD = 1e-3
+"""Period of the outer controllers (LQR, LQG, FPL) on the hydraulic plant (s): 1 kHz."""
+
+FORCE_LOOP_PERIOD = 5e-4
+"""Period of the inner force loop (s); chosen by measurement (docs/simulation.md)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +74,9 @@ class Design:
     controller : Controller
         Built for ``plant``.
     dt : float
-        Plant integration step (s) that resolves the plant's fastest mode.
+        Plant integration step (s): on the hydraulic plant the one
+        :func:`~suspension_ocp.sim.steps.choose_step` finds (``integrator="auto"``,
+        ROS2); on the quarter car the controller period (exact integration).
     margin_plant : LinearSystem or None
         The ideal-force quarter car, linearised: the plant seen from the force
         command, where stability margins are evaluated.
@@ -196,16 +207,21 @@ def _active(name: str):
             return Design(name, plant, ctrl, IDEAL_PERIOD, margin_plant, margin_ctrl,
                           notes=(f"{name} on an ideal force actuator",))
         from ..control.force_loop import force_loop
-        from ..models.coupled import hydraulic_quarter_car, recommended_step
+        from ..models.coupled import hydraulic_quarter_car
+        from ..sim.steps import choose_step
 
         plant = hydraulic_quarter_car(vehicle, actuator, tire=tire)
-        dt, period = recommended_step(plant)
-        ctrl = cascade(outer(plant, vehicle, speed, road_class, period),
-                       force_loop(plant, k_p=FORCE_LOOP_GAIN, period=period), name=name)
-        return Design(name, plant, ctrl, dt, margin_plant, margin_ctrl, notes=(
+        ctrl = cascade(outer(plant, vehicle, speed, road_class, OUTER_PERIOD),
+                       force_loop(plant, k_p=FORCE_LOOP_GAIN, period=FORCE_LOOP_PERIOD),
+                       name=name)
+        choice = choose_step(plant, ctrl, speed=speed)
+        return Design(name, plant, ctrl, choice.dt, margin_plant, margin_ctrl, notes=(
             f"{name} force demand through the inner force loop (k_p = "
             f"{FORCE_LOOP_GAIN:g} 1/s) and the valve-controlled cylinder",
-            f"plant step {dt * 1e3:g} ms, controller period {period * 1e3:g} ms",
+            f"outer controller every {OUTER_PERIOD * 1e3:g} ms, force loop every "
+            f"{FORCE_LOOP_PERIOD * 1e3:g} ms; plant step {choice.dt * 1e3:g} ms "
+            f"({choice.integrator}, chosen by a convergence check: halving it changes "
+            f"the RMS indicators by <= {choice.tolerance:.2%})",
         ))
     return build
 

@@ -28,7 +28,7 @@ from ..progress import Progress
 from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
 from ..version import __version__
-from .designs import DESIGNS, build_design
+from .designs import DESIGNS, FORCE_LOOP_PERIOD, OUTER_PERIOD, build_design
 
 __all__ = ["StudySettings", "PAPER_TABLE5", "LABELS", "run_paper_study", "run_paper_case",
            "design_scores"]
@@ -434,7 +434,8 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral) ->
               "the filter input, FPL = LQG + fuzzy PID on the washout-filtered body "
               "displacement tracking the impedance correction, all driving the "
               "valve-controlled cylinder through the inner force loop (k_p = 300 1/s, "
-              "0.2 ms).", "", "## Files", "",
+              f"every {FORCE_LOOP_PERIOD * 1e3:g} ms; the outer controllers every "
+              f"{OUTER_PERIOD * 1e3:g} ms; `../docs/simulation.md`).", "", "## Files", "",
               "- `table5.csv`, `table5.md`: Table 5 (model and paper side by side).",
               "- `speed_sweep.csv`, `fig8_speed_sweep.png`: Figure 8.",
               "- `fig2_road_c.png`, `fig3_bump.png`: Figures 2 and 3.",

@@ -15,7 +15,22 @@ The plant is sampled with :meth:`LinearSystem.discretize` (zero-order hold).
   and the command;
 * :func:`loop_transfer`: the loop broken at the plant input, ``L = -K G`` in
   the negative-feedback convention (the closed loop is stable when ``1 + L``
-  has no unstable zeros), for stability margins.
+  has no unstable zeros), for stability margins;
+* :func:`lifted_plant`: the plant over one frame of a multi-rate controller,
+  sampled at each of its ``k`` ticks (:func:`discrete_closed_loop` closes a
+  lifted controller, ``Controller.linearize()`` of a multi-rate cascade,
+  around it).
+
+Multi-rate loops. A lifted controller (``ticks = k > 1``) reads the plant
+outputs at the ticks ``t_0 + j T/k`` of each frame of period ``T`` and
+commands the input held over each tick; the measurement at tick ``j`` is
+taken under the command of tick ``j - 1`` (the previous frame's last command
+at ``j = 0``), as in the simulator. Inputs and outputs of lifted systems are
+stacked tick by tick, labels ``"tick<j>.<label>"``. The loop is closed per
+frame: the closed loop is an ordinary discrete system of period ``T`` whose
+outputs are the plant outputs and the command at every tick. Stability
+margins of such lifted MIMO loops are not computed here (:func:`loop_transfer`
+refuses them).
 
 A controller is a :class:`LinearSystem` from plant outputs (its
 ``input_names`` name them) to the plant input (its one output), continuous
@@ -32,12 +47,12 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ControllerError, SuspensionOCPError
-from ..labels import plain_labels, strip_unit
+from ..labels import plain_labels, strip_tick, strip_unit, tick_label
 from ..models.linear import LinearSystem
 from ..validation import check_number
 
 __all__ = ["LinearController", "as_linear_controller", "sampled_plant",
-           "discrete_closed_loop", "loop_transfer"]
+           "discrete_closed_loop", "loop_transfer", "lifted_plant"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,6 +74,10 @@ class LinearController:
         Sampling period (s); None for a continuous controller.
     state_names, reference_names : tuple of str
         Labels of the controller state and references.
+    ticks : int
+        Ticks per period of a lifted (multi-rate) controller: ``B``, ``D`` then
+        have ``ticks`` column blocks (one per tick, the ``measured`` outputs in
+        each) and ``C``, ``D``, ``F`` one row per tick.
     """
 
     A: np.ndarray
@@ -72,6 +91,20 @@ class LinearController:
     period: float | None
     state_names: tuple[str, ...] = ()
     reference_names: tuple[str, ...] = ()
+    ticks: int = 1
+
+
+def _tick_names(names: Sequence[str], ticks: int, what: str) -> list[str]:
+    """The labels of tick 0 of a lifted system, checked to repeat at every tick."""
+    per = len(names) // ticks
+    base = [strip_tick(n, 0, what) for n in names[:per]]
+    for j in range(1, ticks):
+        if [strip_tick(n, j, what) for n in names[j * per:(j + 1) * per]] != base:
+            raise ControllerError(
+                f"the lifted controller's {what} must repeat the same signals at every "
+                f"tick (labels 'tick<j>.<signal>'); tick {j} differs from tick 0"
+            )
+    return base
 
 
 def _finite(name: str, M: np.ndarray) -> np.ndarray:
@@ -133,17 +166,22 @@ def as_linear_controller(
                     f"{controller.period} s; omit period"
                 )
             period = controller.period
-        if len(controller.output_names) != 1:
+        k = controller.ticks
+        if len(controller.output_names) != k:
             raise ControllerError(
-                f"the controller must have one output (the plant input); got "
+                "the controller must have one output (the plant input)"
+                + (f" per tick ({k} ticks)" if k > 1 else "") + "; got "
                 f"{len(controller.output_names)}: {list(controller.output_names)}"
             )
-        idx = tuple(plant.output_index(strip_unit(n)) for n in controller.input_names)
+        inputs = (controller.input_names if k == 1 else
+                  _tick_names(controller.input_names, k, "input"))
+        idx = tuple(plant.output_index(strip_unit(n)) for n in inputs)
         c = controller
         return LinearController(
             A=_finite("A", c.A), B=_finite("B", c.B), C=_finite("C", c.C), D=_finite("D", c.D),
             E=_finite("E", c.E), F=_finite("F", c.F), measured=idx, state_feedback=False,
             period=period, state_names=c.state_names, reference_names=c.disturbance_names,
+            ticks=k,
         )
     if isinstance(controller, tuple) and len(controller) == 4:
         Ac, Bc, Cc, Dc = (np.atleast_2d(np.asarray(m, dtype=float)) for m in controller)
@@ -240,6 +278,148 @@ def sampled_plant(
     )
 
 
+def _tick_maps(d: LinearSystem, ticks: int) -> list[tuple[np.ndarray, ...]]:
+    """The state at each tick of a frame as a linear map of the frame's start.
+
+    For the plant ``d`` sampled at the tick period, ``x_j = Phi_j x_0 + Gam_j U
+    + Psi_j w`` for ``j = 0 .. ticks`` with ``U`` the commands of the frame's
+    ticks stacked (each held over its tick) and ``w`` held over the frame.
+    """
+    n, m, q = d.A.shape[0], d.B.shape[1], d.E.shape[1]
+    Phi, Gam, Psi = np.eye(n), np.zeros((n, ticks * m)), np.zeros((n, q))
+    maps = [(Phi, Gam, Psi)]
+    for j in range(ticks):
+        Phi, Gam, Psi = d.A @ Phi, d.A @ Gam, d.A @ Psi + d.E
+        Gam[:, j * m:(j + 1) * m] += d.B
+        maps.append((Phi, Gam, Psi))
+    return maps
+
+
+def lifted_plant(plant: LinearSystem, period: float, ticks: int) -> LinearSystem:
+    """The plant over one frame of a multi-rate controller, with the simulator's timing.
+
+    The frame ``[t_0, t_0 + period)`` has ``ticks`` ticks ``t_j = t_0 + j T_i``,
+    ``T_i = period / ticks``; the command ``u_j`` is held over tick ``j``
+    (zero-order hold, :meth:`LinearSystem.discretize` at ``T_i``) and the
+    disturbance over the frame. The state is ``[x, u_prev]`` (``u_prev`` the
+    previous frame's last command) and the outputs are the measurements at
+    every tick, taken under the command still applied,
+    ``y_j = C x_j + D u_{j-1} + F w`` (``u_{-1} = u_prev``)::
+
+        [x, u_prev]_{next} = A_L [x, u_prev] + B_L U + E_L w
+                         Y = C_L [x, u_prev] + D_L U + F_L w
+
+    with ``U = [u_0; ...; u_{k-1}]`` and ``Y = [y_0; ...; y_{k-1}]`` stacked tick
+    by tick; ``D_L`` is strictly block lower triangular (a measurement never
+    sees its own tick's command).
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Continuous-time plant.
+    period : float
+        Frame period (s), the period of the slow block.
+    ticks : int
+        Ticks per frame, >= 1.
+
+    Returns
+    -------
+    LinearSystem
+        Discrete, ``period`` the frame, ``ticks`` set; inputs and outputs
+        labelled ``"tick<j>.<label>"`` (unprefixed for ``ticks = 1``).
+    """
+    if plant.is_discrete:
+        raise SuspensionOCPError("plant must be continuous-time; it is sampled here")
+    T = check_number("period", period, "s", error=ControllerError)
+    if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 1:
+        raise ControllerError(f"ticks must be an integer >= 1; got {ticks!r}")
+    d = plant.discretize(T / ticks)
+    n, m = d.A.shape[0], d.B.shape[1]
+    maps = _tick_maps(d, ticks)
+    Phi_k, Gam_k, Psi_k = maps[-1]
+    last = np.zeros((m, ticks * m))
+    last[:, (ticks - 1) * m:] = np.eye(m)
+    C_rows, D_rows, F_rows = [], [], []
+    for j in range(ticks):
+        Phi, Gam, Psi = maps[j]
+        prev = np.zeros((m, ticks * m))
+        if j:
+            prev[:, (j - 1) * m:j * m] = np.eye(m)
+        C_rows.append(np.hstack([plant.C @ Phi, plant.D if j == 0 else np.zeros_like(plant.D)]))
+        D_rows.append(plant.C @ Gam + plant.D @ prev)
+        F_rows.append(plant.C @ Psi + plant.F)
+
+    def per_tick(names: tuple[str, ...]) -> tuple[str, ...]:
+        return names if ticks == 1 else tuple(tick_label(j, x) for j in range(ticks)
+                                              for x in names)
+
+    return LinearSystem(
+        A=np.block([[Phi_k, np.zeros((n, m))], [np.zeros((m, n + m))]]),
+        B=np.vstack([Gam_k, last]),
+        E=np.vstack([Psi_k, np.zeros((m, Psi_k.shape[1]))]),
+        C=np.vstack(C_rows), D=np.vstack(D_rows), F=np.vstack(F_rows),
+        state_names=plant.state_names + tuple(f"u_prev.{u}" for u in plant.input_names),
+        input_names=per_tick(plant.input_names),
+        disturbance_names=plant.disturbance_names,
+        output_names=per_tick(plant.output_names),
+        period=T, ticks=ticks,
+    )
+
+
+def _lifted_closed_loop(plant: LinearSystem, ctrl: LinearController) -> LinearSystem:
+    """:func:`discrete_closed_loop` for a lifted (multi-rate) controller.
+
+    The frame's commands solve ``U = Cc xc + Dc (S Y) + Fc r`` with ``Y`` from
+    :func:`lifted_plant`; ``I - Dc S D_L`` is unit lower triangular for a
+    causal controller, so the loop is well posed.
+    """
+    k, T = ctrl.ticks, ctrl.period
+    lp = lifted_plant(plant, T, k)
+    d = plant.discretize(T / k)
+    maps = _tick_maps(d, k)
+    n, m = plant.n_states, len(plant.input_names)
+    n_out, n_p, n_c = len(plant.output_names), lp.A.shape[0], ctrl.A.shape[0]
+    ny = len(ctrl.measured)
+    for j in range(k):
+        if np.any(ctrl.D[j * m:(j + 1) * m, (j + 1) * ny:] != 0.0):
+            raise ControllerError(
+                f"the lifted controller is not causal: its command at tick {j} reads "
+                "measurements of later ticks"
+            )
+    sel = [j * n_out + i for j in range(k) for i in ctrl.measured]
+    Cy, Dy, Fy = lp.C[sel], lp.D[sel], lp.F[sel]
+    M = np.eye(k * m) - ctrl.D @ Dy
+    Ux = np.linalg.solve(M, np.hstack([ctrl.D @ Cy, ctrl.C]))
+    Uw = np.linalg.solve(M, ctrl.D @ Fy)
+    Ur = np.linalg.solve(M, ctrl.F)
+    feed = np.vstack([lp.B, ctrl.B @ Dy])
+    Acl = np.block([[lp.A, np.zeros((n_p, n_c))], [ctrl.B @ Cy, ctrl.A]]) + feed @ Ux
+    Ecl = np.vstack([lp.E, ctrl.B @ Fy]) + feed @ Uw
+    Bcl = np.vstack([np.zeros((n_p, ctrl.E.shape[1])), ctrl.E]) + feed @ Ur
+    rows_x, rows_r, rows_w, names = [], [], [], []
+    cmd = plain_labels(plant.input_names)
+    for j in range(k):
+        Phi, Gam, Psi = maps[j]
+        pick = np.zeros((m, k * m))
+        pick[:, j * m:(j + 1) * m] = np.eye(m)
+        state = np.hstack([plant.C @ Phi, np.zeros((n_out, n_p - n + n_c))])
+        via_u = plant.C @ Gam + plant.D @ pick
+        rows_x += [state + via_u @ Ux, pick @ Ux]
+        rows_w += [plant.C @ Psi + plant.F + via_u @ Uw, pick @ Uw]
+        rows_r += [via_u @ Ur, pick @ Ur]
+        names += [tick_label(j, o) for o in plant.output_names]
+        names += [tick_label(j, f"command.{u}") for u in cmd]
+    state_names = lp.state_names + tuple(f"controller.{x}" for x in (
+        ctrl.state_names or [f"x{i}" for i in range(n_c)]))
+    ref_names = ctrl.reference_names or tuple(f"r{i} [-]" for i in range(ctrl.E.shape[1]))
+    return LinearSystem(
+        A=Acl, B=Bcl, E=Ecl, C=np.vstack(rows_x), D=np.vstack(rows_r), F=np.vstack(rows_w),
+        state_names=state_names, input_names=tuple(ref_names),
+        disturbance_names=plant.disturbance_names, output_names=tuple(names),
+        period=T, ticks=k,
+    )
+
+
 def _needs_delay(Cm: np.ndarray, Dm: np.ndarray, ctrl: LinearController) -> bool:
     """True if the controller reads a measurement with feedthrough from the input."""
     if ctrl.state_feedback:
@@ -266,6 +446,13 @@ def discrete_closed_loop(
     The outputs are every plant output under the current command,
     ``z_k = C x_k + D u_k + F w_k`` (what the simulator logs), then the command.
 
+    A lifted controller (``Controller.linearize()`` of a multi-rate cascade,
+    ``ticks = k``) is closed around :func:`lifted_plant` over its frame: the
+    states are ``[x, u_prev, xc]`` at the frame's start, and the outputs are,
+    tick by tick, every plant output and the command at that tick, labelled
+    ``"tick<j>.<output>"`` and ``"tick<j>.command.<input>"`` (the plant state
+    at tick ``j`` propagated with the commands of the earlier ticks).
+
     Parameters
     ----------
     plant : LinearSystem
@@ -283,7 +470,8 @@ def discrete_closed_loop(
     LinearSystem
         Discrete-time, ``period = T``; inputs: the controller's references;
         disturbances: the plant's (held over each period); outputs: the plant's
-        outputs and the command.
+        outputs and the command (per tick for a lifted controller, ``ticks``
+        set).
     """
     ctrl = as_linear_controller(plant, controller, period=period, measurements=measurements)
     if ctrl.period is None:
@@ -291,6 +479,8 @@ def discrete_closed_loop(
             "discrete_closed_loop needs a sampled controller: pass a discrete LinearSystem "
             "(Controller.linearize()) or period= for a static gain"
         )
+    if ctrl.ticks > 1:
+        return _lifted_closed_loop(plant, ctrl)
     T = ctrl.period
     Cm, Dm, Fm = _measured_rows(plant, ctrl)
     delay = _needs_delay(Cm, Dm, ctrl)
@@ -373,6 +563,14 @@ def loop_transfer(
         ``period`` of the controller (None: continuous).
     """
     ctrl = as_linear_controller(plant, controller, period=period, measurements=measurements)
+    if ctrl.ticks > 1:
+        raise ControllerError(
+            f"loop_transfer needs a single-rate controller; this one is lifted over "
+            f"{ctrl.ticks} ticks (a multi-rate cascade), whose loop broken at the plant input "
+            "is a MIMO lifted system: margins of those are not implemented. Break the loop "
+            "at the outer block (Design.margin_controller) or use discrete_closed_loop for "
+            "stability"
+        )
     T = ctrl.period
     Cm, Dm, _ = _measured_rows(plant, ctrl)
     A, B = plant.A, plant.B

@@ -350,7 +350,9 @@ def controller_rms(
     t = T[0]
     Pb = sla.solve_discrete_lyapunov(Phib, Qz / np.outer(t, t))
     P = Pb * np.outer(t, t)
-    u_row = np.asarray(closed.C)[-1]  # the command u_k as a row of the closed-loop state
+    # The command u_k (tick 0 of a lifted loop) as a row of the closed-loop state: it
+    # follows the plant outputs in the closed loop's outputs.
+    u_row = np.asarray(closed.C)[len(sys.output_names)]
     nz = Phi.shape[0]
     out = {}
     for name in QUANTITIES:

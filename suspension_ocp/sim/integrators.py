@@ -1,0 +1,391 @@
+"""Fixed-step plant integrators of the closed-loop graph: RK4, ROS2, exact.
+
+Every integrator advances ``x' = f(x, u, w(t))`` over one plant step ``h``
+with the command ``u`` held and the road linear over the step,
+``w(t_k + s) = [z_r + s dz_r, dz_r]`` for ``0 <= s <= h`` (the simulator
+samples the road onto the plant grid, so this is exact for the road it
+integrates). Each is symbolic CasADi, so a roll-out through it stays
+differentiable, and each is selected by name (:data:`INTEGRATORS`):
+
+``"rk4"``
+    Classical explicit Runge-Kutta, order 4. Stable only for
+    ``|lambda h| < 2.79`` on the real axis: on the hydraulic plant a check
+    valve opening gives ``lambda`` near -2.5e4 1/s, hence 0.1 ms steps. The
+    reference the other two are measured against.
+``"ros2"``
+    The two-stage linearly implicit Rosenbrock method ROS2 (Verwer, Spee,
+    Blom and Hundsdorfer, SIAM J. Sci. Comput. 20(4), 1999), with
+    ``gamma = 1 + 1/sqrt(2)``::
+
+        (I - gamma h A) k1 = f(x, u, w(0)) + gamma h f_z dz_r
+        (I - gamma h A) k2 = f(x + h k1, u, w(h)) - 2 k1 - gamma h f_z dz_r
+        x_next = x + 3/2 h k1 + 1/2 h k2
+
+    Order 2, L-stable with the exact Jacobian ``A = df/dx``, and order 2 for
+    any ``A`` (a W-method), so one Jacobian may serve several steps. The road
+    is carried as the extra state ``z_r' = dz_r``: the ``f_z dz_r`` terms are
+    that state's column of the augmented Jacobian (``f_z = df/dz_r``), and
+    the road height is exact at both stages. The two solves share one
+    factorisation of ``I - gamma h A``, done in states scaled to order one,
+    ``x = S x~`` with ``S = diag(plant.state_scale)``: in SI units the matrix
+    mixes pressures (1e7 Pa) with spool travel (1e-3 m) and its condition
+    number is near 1e20; scaled it is that of the physics (about
+    ``1 + gamma h |lambda|_max``). The Jacobian is CasADi's exact one,
+    so the check valves' and orifices' C2 smoothing
+    (:mod:`~suspension_ocp.models.hydraulic.smoothing`) is differentiated, not
+    approximated.
+``"exact"``
+    For plants whose dynamics are affine in ``(x, u, w)`` (the ideal-force
+    quarter car): the exact solution over the step for the held command and
+    the linear road, ``x_next = Phi x + Gamma [u, z_r, dz_r, 1]`` from one
+    matrix exponential computed once (:func:`exact_step`). Exact at any step.
+``"auto"``
+    ``"exact"`` for an affine plant (:func:`is_linear`), ``"ros2"`` otherwise
+    (:func:`resolve_integrator`); the simulator records what it picked.
+
+:func:`plant_stepper` returns the integrator as a :class:`PlantStepper`: a
+``prepare`` part evaluated once per controller tick (the ROS2 Jacobian and
+factorisation) and an ``advance`` part per plant step, so the closed-loop
+graph evaluates one Jacobian per tick however many plant steps it holds.
+:func:`plant_step` wraps one step as a CasADi Function ``(x, u, z) -> x_next``
+with ``z = [z_r at the step start, dz_r over the step]``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from ..exceptions import SimulationError
+from ..models.plant import Plant
+from ..validation import check_number
+
+__all__ = [
+    "INTEGRATORS",
+    "ROS2_GAMMA",
+    "PlantStepper",
+    "is_linear",
+    "resolve_integrator",
+    "plant_stepper",
+    "plant_step",
+    "rk4_step",
+    "ros2_step",
+    "exact_step",
+    "exact_transition",
+]
+
+INTEGRATORS = ("auto", "rk4", "ros2", "exact")
+"""Names accepted by ``integrator=``: see the module docstring."""
+
+ROS2_GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+"""gamma of ROS2: the value that makes the two-stage method L-stable (R(-inf) = 0)."""
+
+_check_dt = functools.partial(check_number, error=SimulationError)
+
+
+class PlantStepper(NamedTuple):
+    """One integrator over one plant step, split into a per-tick and a per-step part.
+
+    Attributes
+    ----------
+    name : str
+        The integrator, one of ``"rk4"``, ``"ros2"``, ``"exact"``.
+    dt : float
+        Plant step (s).
+    prepare : callable
+        ``prepare(x, u, z) -> context``, symbolic, evaluated once per controller
+        tick at its first plant step (ROS2: the factorisation of
+        ``I - gamma h A`` at that state; the others need nothing).
+    advance : callable
+        ``advance(x, u, z, context) -> x_next``, symbolic, one plant step.
+    """
+
+    name: str
+    dt: float
+    prepare: Callable[[Any, Any, Any], Any]
+    advance: Callable[[Any, Any, Any, Any], Any]
+
+
+def _symbols(plant: Plant) -> tuple[ca.SX, ca.SX, ca.SX]:
+    return (ca.SX.sym("x", plant.n_states), ca.SX.sym("u", plant.n_inputs),
+            ca.SX.sym("z", len(plant.disturbance_names)))
+
+
+def is_linear(plant: Plant) -> bool:
+    """True if the plant's dynamics are affine in its state, input and road.
+
+    Checked on the CasADi expression: no entry of the Jacobian of ``dynamics``
+    with respect to ``(x, u, w)`` depends on ``(x, u, w)`` (a saturation, a
+    square root or an ``if_else`` makes it depend).
+
+    Parameters
+    ----------
+    plant : Plant
+        Any plant.
+
+    Returns
+    -------
+    bool
+    """
+    x, u, w = _symbols(plant)
+    v = ca.vertcat(x, u, w)
+    jac = ca.jacobian(plant.dynamics(x, u, w), v)
+    return not bool(ca.depends_on(jac, v))
+
+
+def resolve_integrator(plant: Plant, integrator: str) -> str:
+    """The integrator a request means for ``plant``: ``"auto"`` resolved, others checked.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant to integrate.
+    integrator : str
+        One of :data:`INTEGRATORS`.
+
+    Returns
+    -------
+    str
+        ``"rk4"``, ``"ros2"`` or ``"exact"``.
+
+    Raises
+    ------
+    SimulationError
+        For an unknown name, or ``"exact"`` on a plant that is not affine.
+    """
+    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
+        raise SimulationError(
+            f"integrator must be one of {', '.join(repr(i) for i in INTEGRATORS)}; got "
+            f"{integrator!r}"
+        )
+    if integrator == "auto":
+        return "exact" if is_linear(plant) else "ros2"
+    if integrator == "exact" and not is_linear(plant):
+        raise SimulationError(
+            f"integrator='exact' needs a plant whose dynamics are affine in (x, u, w); "
+            f"{plant.name!r} is nonlinear; use integrator='ros2' (or 'auto')"
+        )
+    return integrator
+
+
+def _road(z: Any, s: float) -> Any:
+    """The road ``[z_r, dz_r]`` at ``s`` seconds into a step starting at ``z``."""
+    return ca.vertcat(z[0] + s * z[1], z[1])
+
+
+def _rk4_stepper(plant: Plant, dt: float) -> PlantStepper:
+    f = plant.dynamics
+
+    def advance(x: Any, u: Any, z: Any, _: Any) -> Any:
+        k1 = f(x, u, _road(z, 0.0))
+        k2 = f(x + dt / 2 * k1, u, _road(z, dt / 2))
+        k3 = f(x + dt / 2 * k2, u, _road(z, dt / 2))
+        k4 = f(x + dt * k3, u, _road(z, dt))
+        return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    return PlantStepper("rk4", dt, lambda x, u, z: None, advance)
+
+
+def _ros2_stepper(plant: Plant, dt: float) -> PlantStepper:
+    f = plant.dynamics
+    n = plant.n_states
+    s = np.asarray(plant.state_scale, float)
+    gh = ROS2_GAMMA * dt
+    scale = ca.DM(s)
+    xs, us, zs = _symbols(plant)
+    fx = plant.dynamics(xs, us, zs)
+    # The scaled Jacobian S^-1 A S and the road-height column S^-1 f_z, as one Function.
+    jac = ca.Function("ros2_jacobian", [xs, us, zs], [
+        ca.jacobian(fx, xs) * ca.DM(s[None, :] / s[:, None]),
+        ca.jacobian(fx, zs[0]) / ca.DM(s),
+    ])
+
+    def prepare(x: Any, u: Any, z: Any) -> Any:
+        a_scaled, f_z = jac(x, u, z)
+        q, r = ca.qr(ca.SX.eye(n) - gh * a_scaled)
+        return q, r, gh * f_z * z[1]
+
+    def solve(ctx: Any, rhs: Any) -> Any:
+        q, r, _ = ctx
+        return ca.solve(r, ca.mtimes(q.T, rhs))
+
+    def advance(x: Any, u: Any, z: Any, ctx: Any) -> Any:
+        road_term = ctx[2]
+        k1 = solve(ctx, f(x, u, _road(z, 0.0)) / scale + road_term)
+        k2 = solve(ctx, f(x + dt * scale * k1, u, _road(z, dt)) / scale - 2 * k1 - road_term)
+        return x + dt * scale * (1.5 * k1 + 0.5 * k2)
+
+    return PlantStepper("ros2", dt, prepare, advance)
+
+
+def _affine_parts(plant: Plant) -> tuple[np.ndarray, ...]:
+    """``f(x, u, w) = A x + B u + E w + c``: returns ``(A, B, E, c)`` (numbers)."""
+    x, u, w = _symbols(plant)
+    f = plant.dynamics(x, u, w)
+    parts = ca.Function("affine_parts", [x, u, w],
+                        [ca.jacobian(f, x), ca.jacobian(f, u), ca.jacobian(f, w), f])
+    zeros = (np.zeros(x.numel()), np.zeros(u.numel()), np.zeros(w.numel()))
+    return tuple(np.array(m, dtype=float) for m in parts(*zeros))
+
+
+def exact_transition(plant: Plant, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi``, ``Gamma`` of the exact step ``x_next = Phi x + Gamma [u, z_r, dz_r, 1]``.
+
+    For ``x' = A x + B u + E w + c`` with ``w(s) = [z_r + s dz_r, dz_r]``: the
+    state ``[x, u, z_r, dz_r, 1]`` obeys a linear ODE (``u`` and ``dz_r``
+    constant, ``z_r' = dz_r``) whose transition over ``dt`` is one matrix
+    exponential (``scipy.linalg.expm``).
+
+    Parameters
+    ----------
+    plant : Plant
+        A plant with affine dynamics (:func:`is_linear`) and the road ``w = [z_r, dz_r]``.
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    Phi : ndarray
+        (n, n) state transition over ``dt``.
+    Gamma : ndarray
+        (n, n_u + 3) response to ``[u, z_r at the step start, dz_r, 1]``.
+    """
+    A, B, E, c = _affine_parts(plant)
+    n, m = A.shape[0], B.shape[1]
+    size = n + m + 3
+    M = np.zeros((size, size))
+    M[:n, :n], M[:n, n:n + m] = A, B
+    M[:n, n + m], M[:n, n + m + 1] = E[:, 0], E[:, 1]
+    M[:n, n + m + 2] = c.ravel()
+    M[n + m, n + m + 1] = 1.0  # z_r' = dz_r
+    Phi = scipy.linalg.expm(M * dt)
+    return Phi[:n, :n], Phi[:n, n:]
+
+
+def _exact_stepper(plant: Plant, dt: float) -> PlantStepper:
+    if not is_linear(plant):
+        raise SimulationError(
+            f"integrator='exact' needs an affine plant; {plant.name!r} is nonlinear; use "
+            "integrator='ros2'"
+        )
+    if len(plant.disturbance_names) != 2:
+        raise SimulationError(
+            f"integrator='exact' expects the road w = [z_r, dz_r]; {plant.name!r} has "
+            f"{len(plant.disturbance_names)} disturbances"
+        )
+    Phi, Gamma = (ca.DM(m) for m in exact_transition(plant, dt))
+
+    def advance(x: Any, u: Any, z: Any, _: Any) -> Any:
+        return ca.mtimes(Phi, x) + ca.mtimes(Gamma, ca.vertcat(u, z, 1.0))
+
+    return PlantStepper("exact", dt, lambda x, u, z: None, advance)
+
+
+_STEPPERS = {"rk4": _rk4_stepper, "ros2": _ros2_stepper, "exact": _exact_stepper}
+
+
+def plant_stepper(plant: Plant, dt: float, integrator: str = "auto") -> PlantStepper:
+    """The integrator ``integrator`` over steps of ``dt`` for ``plant``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    dt : float
+        Plant step (s), > 0.
+    integrator : str
+        One of :data:`INTEGRATORS`; ``"auto"`` is resolved by
+        :func:`resolve_integrator`.
+
+    Returns
+    -------
+    PlantStepper
+    """
+    dt = _check_dt("dt", dt, "s")
+    return _STEPPERS[resolve_integrator(plant, integrator)](plant, dt)
+
+
+def plant_step(plant: Plant, dt: float, integrator: str = "auto") -> ca.Function:
+    """One plant step as a CasADi Function ``(x, u, z) -> x_next``.
+
+    ``z = [z_r at the step start (m), dz_r over the step (m/s)]``; ROS2
+    evaluates its Jacobian at ``(x, u, z)``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    dt : float
+        Plant step (s), > 0.
+    integrator : str
+        One of :data:`INTEGRATORS`.
+
+    Returns
+    -------
+    casadi.Function
+    """
+    stepper = plant_stepper(plant, dt, integrator)
+    x, u, z = _symbols(plant)
+    x_next = stepper.advance(x, u, z, stepper.prepare(x, u, z))
+    return ca.Function(stepper.name, [x, u, z], [x_next], ["x", "u", "z"], ["x_next"])
+
+
+def rk4_step(plant: Plant, dt: float) -> ca.Function:
+    """One classical RK4 step of ``plant`` over ``dt`` with a linear road segment.
+
+    ``(x, u, z) -> x_next`` where ``z = [z_r at step start, dz_r over the step]``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant whose ``dynamics`` Function is integrated.
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    casadi.Function
+    """
+    return plant_step(plant, dt, "rk4")
+
+
+def ros2_step(plant: Plant, dt: float) -> ca.Function:
+    """One ROS2 step (module docstring) of ``plant`` over ``dt``, Jacobian at its start.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant; its ``state_scale`` scales the linear solve.
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    casadi.Function
+        ``(x, u, z) -> x_next``.
+    """
+    return plant_step(plant, dt, "ros2")
+
+
+def exact_step(plant: Plant, dt: float) -> ca.Function:
+    """The exact step of an affine plant for a held command and a linear road segment.
+
+    Parameters
+    ----------
+    plant : Plant
+        A plant with affine dynamics (:func:`is_linear`).
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    casadi.Function
+        ``(x, u, z) -> x_next``.
+    """
+    return plant_step(plant, dt, "exact")
