@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3 (ipykernel)
 #     language: python
@@ -227,8 +229,9 @@ print(f"bump lasts {bump.metadata['bump_duration_s'] * 1e3:.0f} ms, "
 # ## 1.5 The passive suspension
 #
 # The passive controller holds the actuator force at zero; `simulate` runs it
-# with a fixed-step RK4 (1 ms) on the road, interpolating the 0.01 s road
-# samples linearly.
+# at 1 ms steps on the road, interpolating the 0.01 s road samples linearly.
+# The quarter car is linear, so the default `integrator="auto"` integrates it
+# exactly (one matrix exponential for the held force and the linear road).
 
 # %%
 ps = passive(plant)
@@ -322,5 +325,6 @@ print(f"63 % rise time {rise_time_63 * 1e3:.2f} ms against 1/k_p = {1e3 / K_P:.2
 
 # %% [markdown]
 # The loop follows the ideal first order closely: the hydraulic mode near
-# 47 Hz and the 0.2 ms loop period add only a fraction of a millisecond.
+# 47 Hz and the 0.5 ms loop period (the designs' default) add only a fraction
+# of a millisecond.
 # Notebook 2 puts outer controllers (LQR, LQG, FPL) on top of this loop.
