@@ -29,6 +29,7 @@ from .exceptions import (
     ParameterError,
     RoadError,
     SimulationError,
+    SimulationWarning,
     SuspensionOCPError,
     SynthesisError,
 )
@@ -44,8 +45,9 @@ from .road.profile import RoadProfile, bump_road, flat_road
 from .sim.batch import simulate_batch
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
+from .sim.steps import StepChoice, choose_step
 from .studies.designs import Design, build_design, design_names
-from .synthesis.closed_loop import discrete_closed_loop, loop_transfer
+from .synthesis.closed_loop import discrete_closed_loop, lifted_plant, loop_transfer
 from .synthesis.covariance import closed_loop_rms, controller_rms
 from .synthesis.h2 import RMSBounds, h2_state_feedback, pareto_front
 from .synthesis.inverse_lqr import inverse_lqr
@@ -98,6 +100,7 @@ __all__ = [
     "inverse_lqr",
     "search_lqr_weights",
     "discrete_closed_loop",
+    "lifted_plant",
     "loop_transfer",
     "loop_margins",
     "margin_check",
@@ -106,6 +109,8 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "SimulationResult",
+    "choose_step",
+    "StepChoice",
     "Design",
     "build_design",
     "design_names",
@@ -118,4 +123,5 @@ __all__ = [
     "SynthesisError",
     "InfeasibleDesignError",
     "OutputError",
+    "SimulationWarning",
 ]

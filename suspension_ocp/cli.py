@@ -293,20 +293,24 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                           road_class=road_name[4:].upper() if road_name.startswith("iso-")
                           else "C",
                           ideal_force=args.ideal_force, tire=args.tire)
-    road_dt = design.dt if road_dt is None else road_dt
+    # The design's step was chosen for integrator="auto"; another integrator without
+    # --dt gets its own step from the simulator's convergence check.
+    dt = args.dt if args.dt is not None else (design.dt if args.integrator == "auto" else None)
+    step = dt if dt is not None else design.dt  # for the memory estimate
+    road_dt = step if road_dt is None else road_dt
     for name in noise:
         design.plant.output_index(name)  # an unknown output fails here, before the run
     if duration is not None:
-        _check_memory(_memory_estimate(design.plant, design.controller, dt=design.dt,
+        _check_memory(_memory_estimate(design.plant, design.controller, dt=step,
                                       duration=duration, road_dt=road_dt),
-                      f"a {duration:g} s run at dt = {design.dt:g} s")
+                      f"a {duration:g} s run at dt = {step:g} s")
     road = _make_road(args, road_name, seed, road_dt, duration)
     if duration is None:
-        _check_memory(_memory_estimate(design.plant, design.controller, dt=design.dt,
+        _check_memory(_memory_estimate(design.plant, design.controller, dt=step,
                                       duration=road.duration, road_dt=road_dt),
-                      f"a {road.duration:g} s run at dt = {design.dt:g} s")
+                      f"a {road.duration:g} s run at dt = {step:g} s")
     noise_seed = (0 if args.noise_seed is None else args.noise_seed) if noise else None
-    result = simulate(design.plant, design.controller, road, dt=design.dt,
+    result = simulate(design.plant, design.controller, road, dt=dt, integrator=args.integrator,
                       duration=road.duration, sensor_noise=noise or None,
                       rng=np.random.default_rng(noise_seed) if noise else None)
     label = road_name if road_name != "file" else f"file:{args.road_file}"
@@ -316,7 +320,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "speed": args.speed,
         "duration": float(result.metadata["duration_s"]),
         "seed": seed,
-        "dt": design.dt,
+        "dt": result.metadata["dt_s"],
+        "integrator": result.metadata["integrator"],
         "road_dt": road_dt,
         "ideal_force": args.ideal_force,
         "tire": args.tire,
@@ -529,12 +534,15 @@ def _cmd_export(args: argparse.Namespace) -> int:
     design = build_design(args.controller, vehicle=_vehicle(args), actuator=_actuator(args),
                           speed=args.speed, road_class=_design_class(args.road),
                           ideal_force=args.ideal_force)
+    ctrl = design.controller
     with atomic_directory(out, command=EXPORT_WRITER, name="--out") as tmp:
-        exp = export_controller(design.controller, tmp, name=f"{args.controller}_step")
+        exp = export_controller(ctrl, tmp, name=f"{args.controller}_step")
         lib = build_shared_library(exp) if args.build else None
     files = [out / p.name for p in (exp.c_file, exp.h_file, exp.manifest)]
-    print(f"wrote {files[0]}, {files[1]} and {files[2]} "
-          f"(period {design.controller.period * 1e3:g} ms)")
+    rates = (f"period {ctrl.period * 1e3:g} ms" if not ctrl.is_multirate else
+             f"{exp.functions[0]} every {ctrl.period * 1e3:g} ms, {exp.functions[1]} every "
+             f"{ctrl.tick_period * 1e3:g} ms")
+    print(f"wrote {files[0]}, {files[1]} and {files[2]} ({rates})")
     if lib is not None:
         print(f"built {out / lib.name}")
     return 0
@@ -582,6 +590,14 @@ def _add_simulate(sub: Any, design_names: Sequence[str]) -> None:
     sim.add_argument("--controller", default="passive", choices=design_names,
                      help="design (studies.designs.build_design)")
     _add_road(sim, "simulated time")
+    sim.add_argument("--dt", type=_real("s", minimum=0.0), default=None,
+                     help="plant step; default the design's, chosen by a convergence check "
+                          "(below 1e-5 s it warns)")
+    from .sim.integrators import INTEGRATORS
+
+    sim.add_argument("--integrator", default="auto", choices=INTEGRATORS,
+                     help="plant integrator: auto (exact for a linear plant, ros2 otherwise), "
+                          "rk4, ros2 (L-stable Rosenbrock), exact")
     sim.add_argument("--ideal-force", action="store_true",
                      help="drive an ideal force actuator instead of the hydraulic cylinder")
     sim.add_argument("--sensor-noise", type=_noise_spec, default=None, metavar="NAME=STD,...",

@@ -16,6 +16,7 @@ __all__ = [
     "SynthesisError",
     "InfeasibleDesignError",
     "OutputError",
+    "SimulationWarning",
 ]
 
 
@@ -49,3 +50,7 @@ class InfeasibleDesignError(SynthesisError):
 
 class OutputError(SuspensionOCPError):
     """An output path cannot be written, or a result folder may not be replaced."""
+
+
+class SimulationWarning(UserWarning):
+    """A run that will go through but deserves attention (e.g. a plant step below 1e-5 s)."""

@@ -12,9 +12,9 @@ import pytest
 import suspension_ocp as so
 from suspension_ocp.exceptions import SuspensionOCPError
 from suspension_ocp.export import export_controller
-from suspension_ocp.models.coupled import recommended_step
 from suspension_ocp.params import load_toml, write_toml
 from suspension_ocp.road import road_from_name
+from suspension_ocp.sim.steps import choose_step
 from suspension_ocp.validation import check_bool, check_instance, check_int, check_number
 
 
@@ -102,7 +102,7 @@ CALLS = [
                                                      period=1e-3)),
     ("cascade", "outer", lambda w, p: so.cascade(w, so.ideal_force(p["qc"]))),
     ("cascade", "inner", lambda w, p: so.cascade(p["design"].margin_controller, w)),
-    ("recommended_step", "plant", lambda w, p: recommended_step(w)),
+    ("choose_step", "plant", lambda w, p: choose_step(w, p["ctrl"])),
     ("export_controller", "controller", lambda w, p: export_controller(w, "/nonexistent/x")),
     ("export_controller", "directory", lambda w, p: export_controller(p["ctrl"], w)),
 ]

@@ -172,7 +172,9 @@ def test_an_elastic_stop_stores_the_energy_and_returns_it(vehicle):
     v = _conservative(vehicle)
     plant = quarter_car(v)
     road = so.flat_road(0.5, 1e-3)
-    res = so.simulate(plant, so.passive(plant), road, dt=1e-4,
+    # RK4 (4th order) for an energy bound this tight; the default integrator is exact
+    # inside the stops' clearance and second order in them
+    res = so.simulate(plant, so.passive(plant), road, dt=1e-4, integrator="rk4",
                       x0=[-0.10, 0.0, -2.0, 0.0])
     mech, stop = _energy(v, res)
     total = mech + stop
@@ -188,7 +190,7 @@ def test_stop_damping_dissipates_what_the_closed_form_says(vehicle):
     v = dataclasses.replace(_conservative(vehicle), bump_stop_damping=vehicle.bump_stop_damping)
     plant = quarter_car(v)
     res = so.simulate(plant, so.passive(plant), so.flat_road(0.3, 1e-3), dt=1e-4,
-                      x0=[-0.10, 0.0, -2.0, 0.0])
+                      integrator="rk4", x0=[-0.10, 0.0, -2.0, 0.0])
     mech, stop = _energy(v, res)
     total = mech + stop
     x0 = res.signal("suspension_deflection")

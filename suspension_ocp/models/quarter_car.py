@@ -229,6 +229,12 @@ def quarter_car(vehicle: VehicleParams | None = None, *, tire: str = "linear") -
     u = ca.SX.sym("u", 1)
     w = ca.SX.sym("w", 2)
     xdot, y = quarter_car_expressions(vehicle, x, u[0], w, tire=tire)
+    # Affine inside the bump stops' clearance (and, for a unilateral tire, in contact).
+    g = ca.fabs(x[0]) - vehicle.travel_limit
+    if tire == "unilateral":
+        _, f_dl = suspension_forces(vehicle, x, w, tire="linear")
+        g = ca.fmax(g, f_dl - vehicle.static_wheel_load)
+    region = ca.Function("linear_region", [x, u, w], [g], ["x", "u", "w"], ["g"])
     return Plant(
         name="quarter_car" if tire == "linear" else f"quarter_car_{tire}_tire",
         dynamics=ca.Function("dynamics", [x, u, w], [xdot], ["x", "u", "w"], ["xdot"]),
@@ -239,6 +245,7 @@ def quarter_car(vehicle: VehicleParams | None = None, *, tire: str = "linear") -
         x_eq=np.zeros(4),
         u_eq=np.zeros(1),
         params={"vehicle": vehicle},
+        linear_region=region,
         notes=(
             "state matrices derived from equations (1)-(2) with tire damping c_t; "
             "the paper's printed A_ps/A_as omit c_t (and c_s in A_as) and print +k_t/m_u",
