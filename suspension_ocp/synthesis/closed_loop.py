@@ -92,7 +92,9 @@ def as_linear_controller(
     Parameters
     ----------
     plant : LinearSystem
-        Continuous-time plant with one control input.
+        Plant with one control input: continuous (sampled at the controller's
+        period) or already discrete, e.g. a linearised inner loop, whose own
+        period and output timing are then used as they are.
     controller : LinearSystem, array_like or tuple
         * a :class:`LinearSystem` from plant outputs (``input_names``) to the
           plant input (one output), continuous or discrete, e.g. from
@@ -114,10 +116,6 @@ def as_linear_controller(
         raise SuspensionOCPError(
             f"plant must be a LinearSystem (plant.linearize()); got {type(plant).__name__}"
         )
-    if plant.is_discrete:
-        raise SuspensionOCPError(
-            "plant must be continuous-time; the loop samples it at the controller's period"
-        )
     if len(plant.input_names) != 1:
         raise ControllerError(
             f"the loop is single-input; the plant has {len(plant.input_names)} inputs "
@@ -125,6 +123,14 @@ def as_linear_controller(
         )
     if period is not None:
         period = check_number("period", period, "s", error=ControllerError)
+    if plant.is_discrete:  # already sampled (e.g. a linearised inner loop): its own period
+        if period is not None and abs(period - plant.period) > 1e-12 * period:
+            raise ControllerError(
+                f"period = {period} s differs from the discrete plant's period {plant.period} s"
+            )
+        period = plant.period
+        if isinstance(controller, LinearSystem) and not controller.is_discrete:
+            raise ControllerError("a discrete plant needs a discrete (or static) controller")
     if isinstance(controller, LinearSystem):
         if controller.is_discrete:
             if period is not None and abs(period - controller.period) > 1e-12 * period:
@@ -285,6 +291,11 @@ def discrete_closed_loop(
         disturbances: the plant's (held over each period); outputs: the plant's
         outputs and the command.
     """
+    if isinstance(plant, LinearSystem) and plant.is_discrete:
+        raise SuspensionOCPError(
+            "plant must be continuous-time; discrete_closed_loop samples it at the controller's "
+            "period"
+        )
     ctrl = as_linear_controller(plant, controller, period=period, measurements=measurements)
     if ctrl.period is None:
         raise ControllerError(
@@ -358,7 +369,8 @@ def loop_transfer(
     Parameters
     ----------
     plant : LinearSystem
-        Continuous-time plant with one control input.
+        Plant with one control input, continuous or already discrete (see
+        :func:`as_linear_controller`).
     controller : LinearSystem, array_like or tuple
         See :func:`as_linear_controller`.
     period : float, optional
@@ -376,7 +388,10 @@ def loop_transfer(
     T = ctrl.period
     Cm, Dm, _ = _measured_rows(plant, ctrl)
     A, B = plant.A, plant.B
-    if T is not None:
+    if plant.is_discrete:  # the plant's own sampling and output timing
+        if ctrl.state_feedback:
+            Cm, Dm = np.eye(A.shape[0]), np.zeros((A.shape[0], 1))
+    elif T is not None:
         delay = _needs_delay(Cm, Dm, ctrl)
         sp = sampled_plant(plant, T, delayed_feedthrough=delay)
         A, B = sp.A, sp.B

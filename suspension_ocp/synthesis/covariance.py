@@ -62,6 +62,7 @@ __all__ = [
     "QUANTITY_UNITS",
     "road_velocity_psd",
     "closed_loop_rms",
+    "sampled_closed_loop_rms",
     "controller_rms",
     "QuantityChannels",
     "quantity_channels",
@@ -263,6 +264,64 @@ def closed_loop_rms(
     ch = quantity_channels(sys, road_velocity_psd(roughness, speed))
     K = check_gain(K, sys)
     return channel_rms(ch, stationary_covariance(sys.A - sys.B @ K, ch.noise), K)
+
+
+def sampled_closed_loop_rms(
+    sys: LinearSystem,
+    K: Any,
+    *,
+    period: float | None,
+    roughness: str | float,
+    speed: float,
+) -> dict[str, float]:
+    """RMS of the four design quantities for ``u = -K x`` applied every ``period`` seconds.
+
+    The loop the simulator runs: the command ``u_k = -K x_k`` is held over
+    each period (the plant sampled by :meth:`LinearSystem.discretize`), the
+    road velocity is continuous white noise (its covariance over one period
+    by Van Loan's method), and the quantities are taken at the sampling
+    instants, ``z_k = (c - d K) x_k``. The stationary covariance solves the
+    discrete Lyapunov equation ``P = A_cl P A_cl^T + Q_d``
+    (``scipy.linalg.solve_discrete_lyapunov``); the conventions are those of
+    :func:`closed_loop_rms`, which ``period=None`` calls.
+
+    Parameters
+    ----------
+    sys : LinearSystem
+        Continuous plant with the design quantities as outputs.
+    K : array_like
+        Gain, shape (1, n_states), ``u = -K x``.
+    period : float or None
+        Controller period (s); None: continuous loop.
+    roughness : str or float
+        ISO 8608 class or ``G_q(n0)`` (m^3).
+    speed : float
+        Vehicle speed (m/s).
+
+    Returns
+    -------
+    dict
+        ``{quantity: rms}`` for :data:`QUANTITIES`, SI units.
+    """
+    if period is None:
+        return closed_loop_rms(sys, K, roughness=roughness, speed=speed)
+    T = _positive("period", period, "s")
+    ch = quantity_channels(sys, road_velocity_psd(roughness, speed))
+    K = check_gain(K, sys)
+    d = sys.discretize(T)
+    A_cl = d.A - d.B @ K
+    if np.max(np.abs(np.linalg.eigvals(A_cl))) >= 1.0:
+        raise SynthesisError(
+            f"u = -K x sampled at {T:g} s does not stabilise the plant (a pole of A_d - B_d K "
+            "is on or outside the unit circle), so the RMS values are infinite"
+        )
+    _, Qd = van_loan(sys.A, np.outer(ch.noise, ch.noise), T)
+    # balance the stiff closed loop before solving (forces beside deflections)
+    Ab, Tb = sla.matrix_balance(A_cl, permute=False, separate=True)
+    t = Tb[0]
+    P = sla.solve_discrete_lyapunov(Ab, Qd / np.outer(t, t)) * np.outer(t, t)
+    P = 0.5 * (P + P.T)
+    return channel_rms(ch, P, K)
 
 
 def controller_rms(

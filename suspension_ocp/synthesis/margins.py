@@ -271,9 +271,11 @@ def loop_margins(
     Parameters
     ----------
     plant : LinearSystem
-        Linearised continuous-time plant with one input, e.g.
-        ``quarter_car().linearize()`` (broken at the force) or the hydraulic
-        plant linearised at its operating point (broken at the spool command).
+        Linearised plant with one input, e.g. ``quarter_car().linearize()``
+        (broken at the force) or the hydraulic plant linearised at its
+        operating point (broken at the spool command); or a discrete plant
+        such as the hydraulic plant closed by its force loop (broken at the
+        force demand), used at its own period.
     controller : LinearSystem, array_like or tuple
         A linear controller (see
         :func:`~suspension_ocp.synthesis.closed_loop.as_linear_controller`):
