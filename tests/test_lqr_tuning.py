@@ -115,3 +115,28 @@ def test_nsga2_tuning_is_consistent_and_bounded_by_the_lmi(sys):
         lmi = h2_state_feedback(sys, roughness="C", speed=SPEED)
         assert res.objective_rms >= lmi.rms["body_accel"] * (1 - 1e-6)
         assert all(ref[n] <= b for n, b in res.bounds.items())
+
+
+def test_nsga2_with_a_margin_floor_returns_gains_meeting_it_at_their_loop(sys):
+    """The benchmark's baseline: the floor enforced on every candidate, behind the lag."""
+    pytest.importorskip("pymoo")
+    from synthesis_reference import sampled_rms
+
+    from suspension_ocp.synthesis.loop_plants import with_actuator_lag
+    from suspension_ocp.synthesis.margin_floor import MarginFloor
+    from suspension_ocp.synthesis.margins import loop_margins
+
+    lag = with_actuator_lag(sys, 1 / 300)
+    floor = MarginFloor()
+    res = nsga2_lqr_tuning(lag, roughness="C", speed=SPEED, pop_size=12, n_gen=6, seed=0,
+                           floor=floor, period=2e-4, lqr_system=sys)
+    w = res.weights
+    K = scipy_lqr(sys, *paper_QRN(sys, [w["q1"], w["q2"], w["q3"], w["q4"]], w["r"]))
+    np.testing.assert_allclose(res.K, np.hstack([K, [[0.0]]]), rtol=1e-8)  # no force gain
+    assert res.feasible  # 72 candidates find one here (seed 0)
+    m = loop_margins(lag, res.K, period=2e-4)
+    assert floor.violations(m) == []
+    assert res.margins.phase_margin_deg == pytest.approx(m.phase_margin_deg, rel=1e-9)
+    ref = sampled_rms(lag, res.K, 2e-4)
+    assert res.objective_rms == pytest.approx(ref["body_accel"], rel=1e-6)
+    assert all(ref[n] <= b * (1 + 1e-9) for n, b in res.bounds.items())

@@ -24,13 +24,16 @@ import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import scipy.linalg as sla
 
 from ..exceptions import InfeasibleDesignError, SuspensionOCPError, SynthesisError
 from ..models.linear import LinearSystem
 from ..validation import check_number
 from .covariance import channel_rms, quantity_channels, road_velocity_psd, stationary_covariance
 from .h2 import RMSBounds, design_setup, resolve_bounds
+from .kalman import van_loan
 from .lqr import PAPER_OUTPUTS, paper_lqr
+from .margin_floor import MarginFloor
 from .margins import Margins, loop_margins
 
 __all__ = [
@@ -85,6 +88,8 @@ class NSGA2Result:
     wall_time : float
         Wall time of the search (s).
     seed : int
+    margins : Margins or None
+        Margins of the best gain at its loop (the period's), when a floor was imposed.
     """
 
     weights: Mapping[str, float]
@@ -96,6 +101,7 @@ class NSGA2Result:
     n_evaluations: int
     wall_time: float
     seed: int
+    margins: Margins | None = None
 
 
 def nsga2_lqr_tuning(
@@ -108,6 +114,9 @@ def nsga2_lqr_tuning(
     n_gen: int = 40,
     seed: int = 0,
     log10_span: float = 4.0,
+    floor: MarginFloor | None = None,
+    period: float | None = None,
+    lqr_system: LinearSystem | None = None,
 ) -> NSGA2Result:
     """Tune the paper's LQR weights q1..q4, r with NSGA-II (pymoo), as the paper does.
 
@@ -117,6 +126,14 @@ def nsga2_lqr_tuning(
     +log10_span]``. The objective is the RMS body acceleration of the LQR loop
     (Lyapunov evaluation, :func:`~suspension_ocp.synthesis.covariance.closed_loop_rms`),
     the constraints ``rms / bound - 1 <= 0`` for the finite ``bounds``.
+    With a ``floor`` every candidate's margins at its loop (the gain applied
+    every ``period`` seconds) are measured by
+    :func:`~suspension_ocp.synthesis.margins.loop_margins` and constrained
+    too (``1 - margin / floor <= 0`` for the gain margin both ways, the phase
+    and the delay margin): the same floor as
+    :func:`~suspension_ocp.synthesis.margin_h2.margin_h2_design`. With a
+    ``period`` the RMS values are those of the sampled loop (at the sampling
+    instants, as :func:`~suspension_ocp.synthesis.covariance.sampled_closed_loop_rms`).
 
     Requires the optional dependency ``pymoo`` (``pip install suspension_ocp[nsga]``).
 
@@ -131,6 +148,16 @@ def nsga2_lqr_tuning(
         Seed of pymoo's random generator.
     log10_span : float
         Half-width of the log10 search box around the natural weight scale.
+    floor : MarginFloor, optional
+        Margin floor every feasible candidate must meet.
+    period : float, optional
+        Controller period (s) of the loop the gains run on; None: continuous.
+    lqr_system : LinearSystem, optional
+        Plant the LQR is computed on, when it is not ``sys``: e.g. the
+        ideal-force car for ``sys`` the car behind the force loop's lag. Its
+        states must be the first of ``sys``'s; the gain is padded with zeros
+        for the others (the LQR runs behind the force loop without reading the
+        force).
 
     Returns
     -------
@@ -158,21 +185,60 @@ def nsga2_lqr_tuning(
     ref = np.concatenate([1.0 / s_out**2, [1.0 / f_ref**2]])
     finite = list(rms_bounds.finite())
     count = [0]
+    if floor is not None and not isinstance(floor, MarginFloor):
+        raise SuspensionOCPError(f"floor must be a MarginFloor or None; got {type(floor).__name__}")
+    if period is not None:
+        period = check_number("period", period, "s", error=SuspensionOCPError)
+        sampled = sys.discretize(period)
+        _, Qd = van_loan(sys.A, np.outer(ch.noise, ch.noise), period)
+    n_con = max(len(finite), 1) + (4 if floor is not None else 0)
 
-    def evaluate(z: np.ndarray) -> tuple[float, list[float], np.ndarray, dict[str, float]]:
+    def covariance(K: np.ndarray) -> np.ndarray:
+        if period is None:
+            return stationary_covariance(sys.A - sys.B @ K, ch.noise)
+        A_cl = sampled.A - sampled.B @ K
+        if np.max(np.abs(np.linalg.eigvals(A_cl))) >= 1.0:
+            raise SynthesisError("unstable sampled loop")
+        Ab, Tb = sla.matrix_balance(A_cl, permute=False, separate=True)
+        t = Tb[0]  # forces beside deflections: balance before solving
+        return sla.solve_discrete_lyapunov(Ab, Qd / np.outer(t, t)) * np.outer(t, t)
+
+    def margin_violations(m: Margins) -> list[float]:
+        if not m.closed_loop_stable:
+            return [1e6] * 4
+        gm = floor.gain_margin_db
+        return [1.0 - min(m.gain_margin_upper_db, 1e6) / gm,
+                1.0 + max(m.gain_margin_lower_db, -1e6) / gm,
+                1.0 - min(m.phase_margin_deg, 1e6) / floor.phase_margin_deg,
+                (1.0 - min(m.delay_margin_ms, 1e6) / floor.delay_margin_ms
+                 if floor.delay_margin_ms > 0 else -1.0)]
+
+    design_sys = sys if lqr_system is None else lqr_system
+    n_pad = sys.n_states - design_sys.n_states
+    if not isinstance(design_sys, LinearSystem) or n_pad < 0 or \
+            sys.state_names[:design_sys.n_states] != design_sys.state_names:
+        raise SuspensionOCPError(
+            "lqr_system must be a LinearSystem whose states are the first states of sys"
+        )
+
+    def evaluate(z: np.ndarray) -> tuple[float, list[float], np.ndarray, dict[str, float],
+                                         Margins | None]:
         w = ref * 10.0**z
         count[0] += 1
         try:
-            K = _paper_gain(sys, w[:4], w[4])
-            rms = channel_rms(ch, stationary_covariance(sys.A - sys.B @ K, ch.noise), K)
+            K = np.hstack([_paper_gain(design_sys, w[:4], w[4]), np.zeros((1, n_pad))])
+            rms = channel_rms(ch, covariance(K), K)
+            m = loop_margins(sys, K, period=period) if floor is not None else None
         except (np.linalg.LinAlgError, ValueError):  # SynthesisError included
-            return 1e6, [1e6] * max(len(finite), 1), np.full((1, sys.n_states), np.nan), {}
+            return 1e6, [1e6] * n_con, np.full((1, sys.n_states), np.nan), {}, None
         g = [rms[n] / limits[n] - 1.0 for n in finite] or [-1.0]
-        return rms["body_accel"], g, K, rms
+        if m is not None:
+            g += margin_violations(m)
+        return rms["body_accel"], g, K, rms, m
 
     class _LQRWeights(Problem):
         def __init__(self) -> None:
-            super().__init__(n_var=5, n_obj=1, n_ieq_constr=max(len(finite), 1),
+            super().__init__(n_var=5, n_obj=1, n_ieq_constr=n_con,
                              xl=-span * np.ones(5), xu=span * np.ones(5))
 
         def _evaluate(self, x, out, *args, **kwargs):  # noqa: ANN001 - pymoo's signature
@@ -190,7 +256,7 @@ def nsga2_lqr_tuning(
         z_best = pop.get("X")[int(np.argmin(cv))]
     else:
         z_best = np.atleast_2d(res.X)[0]
-    obj, g, K, rms = evaluate(z_best)
+    obj, g, K, rms, margins = evaluate(z_best)
     w = ref * 10.0**z_best
     feasible = bool(rms) and all(v <= 0 for v in g)
     return NSGA2Result(
@@ -203,6 +269,7 @@ def nsga2_lqr_tuning(
         n_evaluations=count[0] - 1,
         wall_time=wall,
         seed=int(seed),
+        margins=margins,
     )
 
 
