@@ -44,12 +44,16 @@ from .sim.result import SimulationResult
 from .sim.simulate import simulate
 from .studies.designs import Design, build_design, design_names
 from .synthesis.closed_loop import discrete_closed_loop, loop_transfer
-from .synthesis.covariance import closed_loop_rms, controller_rms
+from .synthesis.covariance import closed_loop_rms, controller_rms, sampled_closed_loop_rms
 from .synthesis.h2 import RMSBounds, h2_state_feedback, pareto_front
 from .synthesis.inverse_lqr import inverse_lqr
 from .synthesis.kalman import discrete_kalman, kalman, road_velocity_intensity
+from .synthesis.loop_plants import VehiclePolytope, with_actuator_lag
 from .synthesis.lqr import lqr, paper_lqr
 from .synthesis.lqr_tuning import search_lqr_weights
+from .synthesis.margin_floor import MarginFloor
+from .synthesis.margin_h2 import margin_h2_design
+from .synthesis.margin_pareto import margin_pareto_front
 from .synthesis.margins import loop_margins, margin_check, robust_margins
 from .version import __version__
 
@@ -90,11 +94,17 @@ __all__ = [
     "road_velocity_intensity",
     "closed_loop_rms",
     "controller_rms",
+    "sampled_closed_loop_rms",
     "RMSBounds",
     "h2_state_feedback",
     "pareto_front",
     "inverse_lqr",
     "search_lqr_weights",
+    "with_actuator_lag",
+    "VehiclePolytope",
+    "MarginFloor",
+    "margin_h2_design",
+    "margin_pareto_front",
     "discrete_closed_loop",
     "loop_transfer",
     "loop_margins",

@@ -218,44 +218,170 @@ def _cmd_margins(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    import math
+
     import numpy as np
 
+    from .models.coupled import hydraulic_quarter_car, recommended_step
     from .models.quarter_car import quarter_car
-    from .plotting import plot_pareto, save_figure
-    from .studies.designs import build_design, tuned_lqr
-    from .synthesis.covariance import closed_loop_rms, controller_rms
-    from .synthesis.h2 import RMSBounds, h2_state_feedback, pareto_front
+    from .studies.designs import FORCE_LOOP_GAIN, IDEAL_PERIOD
+    from .studies.hydraulic_loop import design_loops, worst_margins
+    from .synthesis.h2 import RMSBounds
     from .synthesis.inverse_lqr import inverse_lqr
+    from .synthesis.loop_plants import VehiclePolytope, actuator_force_authority, with_actuator_lag
+    from .synthesis.margin_floor import MarginFloor
+    from .synthesis.margin_h2 import margin_h2_design
 
-    vehicle = _vehicle(args)
-    sys_lin = quarter_car(vehicle).linearize()
+    vehicle, actuator = _vehicle(args), _actuator(args)
     road_class = _road_class(args.road)
-    bounds = RMSBounds.paper(vehicle, suspension_deflection=args.max_deflection_rms,
+    road = dict(roughness=road_class, speed=args.speed)
+    floor = MarginFloor(gain_margin_db=args.min_gain_margin_db,
+                        phase_margin_deg=args.min_phase_margin_deg,
+                        delay_margin_ms=args.min_delay_margin_ms)
+    authority = actuator_force_authority(vehicle, actuator)
+    bounds = RMSBounds.paper(vehicle, force_authority=authority,
+                             suspension_deflection=args.max_deflection_rms,
                              dynamic_tire_load=args.max_tire_load_rms,
                              actuator_force=args.max_force_rms)
-    design = h2_state_feedback(sys_lin, roughness=road_class, speed=args.speed, bounds=bounds)
-    print(design.summary())
-    inv = inverse_lqr(sys_lin, design.K, structure="paper")
-    print(inv.summary())
+    if args.loop == "hydraulic":
+        period = args.period or recommended_step(hydraulic_quarter_car(vehicle, actuator))[1]
+
+        def linearize(v):
+            return with_actuator_lag(quarter_car(v).linearize(), 1.0 / FORCE_LOOP_GAIN)
+        where = (f"the hydraulic loop: force demand through the force loop's lag 1/k_p = "
+                 f"{1e3 / FORCE_LOOP_GAIN:.2f} ms, sampled at {period * 1e3:g} ms")
+    else:
+        period = args.period or IDEAL_PERIOD
+
+        def linearize(v):
+            return quarter_car(v).linearize()
+        where = f"the ideal-force car, sampled at {period * 1e3:g} ms"
+    sys_lin = linearize(vehicle)
+    # the car's own states only: a gain on the lagged force would rely on the lag model at
+    # high frequency, where the real force loop (demand fed forward) differs
+    car_states = quarter_car(vehicle).linearize().state_names
+    common = dict(period=period, bounds=bounds, gain_states=car_states, **road)
+    log = sys.stderr if args.json else sys.stdout
+    print(f"tuning for {where}; RMS force bound {bounds.actuator_force:.4g} N (the actuator's "
+          f"incremental authority {authority:.4g} N / 3); margin floor GM {floor.gain_margin_db:g}"
+          f" dB, PM {floor.phase_margin_deg:g} deg, delay {floor.delay_margin_ms:g} ms", file=log)
+    designs = [("min_accel", margin_h2_design(sys_lin, floor=floor, method=args.method,
+                                              **common))]
+    if args.robust:
+        poly = VehiclePolytope(vehicle)
+        designs.append(("robust", margin_h2_design(sys_lin, floor=floor, method=args.method,
+                                                   vertices=poly.plants(linearize),
+                                                   initial_gain=designs[0][1].K, **common)))
+    if args.allow_fragile:
+        designs.append(("min_accel_no_floor", margin_h2_design(sys_lin, floor=None, **common)))
+    front = None
     if args.pareto:
-        out = Path(args.out)
+        from .synthesis.margin_pareto import margin_pareto_front
+
+        front = margin_pareto_front(sys_lin, floor=floor, tire_load_bounds=args.pareto,
+                                    progress=not args.json, **common)
+        designs += [(f"pareto_{i + 1}", d) for i, d in enumerate(front.designs) if d is not None]
+    returned, dropped = [], []
+    for name, d in designs:
+        loops = design_loops(d, vehicle=vehicle, actuator=actuator,
+                             hydraulic=args.loop == "hydraulic")
+        problems = [f"{where}: {v}" for where, m in loops for v in floor.violations(m)]
+        ok = not problems
+        (returned if ok or args.allow_fragile else dropped).append((name, d, ok, problems,
+                                                                    loops))
+    for name, _, _, problems, _ in dropped:
+        print(f"not returned: {name} is below the margin floor (" + "; ".join(problems)
+              + "); --allow-fragile shows it", file=sys.stderr)
+    rows = []
+    def json_safe(value):  # unbounded margins as null
+        if isinstance(value, dict):
+            return {k: json_safe(v) for k, v in value.items()}
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        return value
+
+    for name, d, ok, _, loops in returned:
+        row = {"name": name, **d.as_dict(), "meets_floor": ok, "loop": args.loop,
+               "plants": 1 + len(d.vertices)}
+        if args.loop == "hydraulic":
+            row["hydraulic_loop"] = worst_margins(
+                [m for where, m in loops if where.startswith("hydraulic")])
+        rows.append(json_safe(row))
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        print(f"{'design':<20}{'accel':>9}{'defl.':>9}{'tire':>9}{'force':>10}{'GM-':>8}"
+              f"{'GM+':>8}{'PM':>7}{'delay':>8}{'disk':>7}")
+        print(f"{'':<20}{'m/s^2':>9}{'mm':>9}{'N':>9}{'N':>10}{'dB':>8}{'dB':>8}{'deg':>7}"
+              f"{'ms':>8}{'-':>7}")
+
+        def f(row, key, fmt, scale=1.0):
+            v = row[key]
+            if v is None:  # an unbounded margin
+                return "-inf" if key == "gain_margin_lower_db" else "inf"
+            return format(v * scale, fmt)
+
+        columns = (("rms_body_accel", ".4g", 1.0, 9), ("rms_suspension_deflection", ".3g", 1e3, 9),
+                   ("rms_dynamic_tire_load", ".4g", 1.0, 9), ("rms_actuator_force", ".4g", 1.0, 10),
+                   ("gain_margin_lower_db", "+.2f", 1.0, 8),
+                   ("gain_margin_upper_db", "+.2f", 1.0, 8), ("phase_margin_deg", ".1f", 1.0, 7),
+                   ("delay_margin_ms", ".2f", 1.0, 8), ("disk_margin", ".3f", 1.0, 7))
+        for row in rows:
+            print(f"{row['name']:<20}" + "".join(
+                f"{f(row, key, fmt, scale):>{width}}" for key, fmt, scale, width in columns)
+                  + ("" if row["meets_floor"] else "  FRAGILE: below the floor"))
+        if args.loop == "hydraulic":
+            print("the same designs on the linearised hydraulic car (valve, chambers and the force"
+                  " loop (27)), broken at the force demand:")
+            for row in rows:
+                print(f"{row['name']:<20}" + " " * 46 + "".join(
+                    f"{f(row['hydraulic_loop'], key, fmt, scale):>{width}}"
+                    for key, fmt, scale, width in columns[4:]))
+        print("RMS values at the sampling instants of the stationary class "
+              f"{road_class} road at {args.speed:g} m/s; margins at the actuator (loop_margins)"
+              + ("; robust: RMS of the nominal vehicle, margins the worst over it and the 4 "
+                 "vertices of the payload / tire-stiffness polytope" if args.robust else ""))
+        main_design = designs[0][1]
+        print(main_design.summary())
+        # the paper's weights (30)-(31) are for the ideal-force car's four states
+        n_car = len(car_states)
+        if np.all(main_design.K[:, n_car:] == 0):
+            inv = inverse_lqr(quarter_car(vehicle).linearize(), main_design.K[:, :n_car],
+                              structure="paper")
+            print("paper LQR weights for this gain on the ideal-force car:")
+            print(inv.summary())
+    out = Path(args.out) if args.out else (Path("results/tuning") if args.pareto else None)
+    if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        front = pareto_front(sys_lin, roughness=road_class, speed=args.speed,
-                             tire_load_bounds=args.pareto, bounds=bounds, progress=True)
-        csv_path = front.to_csv(out / "pareto.csv")
-        zero = np.zeros((1, sys_lin.n_states))
-        points = {"PS": closed_loop_rms(sys_lin, zero, roughness=road_class, speed=args.speed),
-                  "LQR": closed_loop_rms(sys_lin, tuned_lqr(vehicle).K, roughness=road_class,
-                                         speed=args.speed)}
-        fpl = build_design("fpl", vehicle=vehicle, speed=args.speed, road_class=road_class,
-                           ideal_force=True)
-        points["FPL"] = controller_rms(sys_lin, fpl.margin_controller.linearize(),
-                                       roughness=road_class,
-                                       speed=args.speed)
-        markers = {k: (v["body_accel"], v["dynamic_tire_load"]) for k, v in points.items()}
-        ax = plot_pareto(front, markers=markers)
-        png = save_figure(ax.figure, out / "pareto.png")
-        print(f"wrote {csv_path} and {png}")
+        (out / "designs.json").write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
+        state_names = list(sys_lin.state_names)
+        with (out / "designs.csv").open("w", encoding="utf-8") as fh:
+            fh.write(",".join(["name", "loop", "period [s]", "meets_floor"]
+                              + [f"K[{n}]" for n in state_names]) + "\n")
+            for row in rows:
+                fh.write(",".join([row["name"], row["loop"], repr(row["period_s"]),
+                                   str(row["meets_floor"])]
+                                  + [repr(k) for k in row["K"]]) + "\n")
+        written = [out / "designs.json", out / "designs.csv"]
+        if front is not None:
+            from .plotting import plot_pareto, save_figure
+            from .studies.designs import tuned_lqr
+            from .synthesis.covariance import sampled_closed_loop_rms
+
+            written.append(front.to_csv(out / "pareto.csv"))
+            K_lqr = tuned_lqr(vehicle).K
+            if args.loop == "hydraulic":  # the LQR behind the force loop: no gain on its lag
+                K_lqr = np.hstack([K_lqr, np.zeros((1, 1))])
+            zero = np.zeros((1, sys_lin.n_states))
+            points = {name: sampled_closed_loop_rms(sys_lin, K, period=period, **road)
+                      for name, K in (("PS", zero), ("LQR", K_lqr))}
+            markers = {k: (v["body_accel"], v["dynamic_tire_load"]) for k, v in points.items()}
+            ax = plot_pareto(front, markers=markers)
+            written.append(save_figure(ax.figure, out / "pareto.png"))
+        print("wrote " + ", ".join(str(p) for p in written), file=log)
+    if not returned:
+        print("no design meets the margin floor; relax a bound or the floor", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -354,19 +480,45 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="also check sprung mass -30 %% .. +30 %% and the Figure 8 speeds")
     mar.set_defaults(func=_cmd_margins)
 
-    tun = sub.add_parser("tune", help="H2 state feedback by LMI (cvxpy), inverse LQR weights, "
-                                      "Pareto front")
+    tun = sub.add_parser("tune", help="minimum-acceleration state feedback meeting RMS bounds "
+                                      "and a margin floor at the loop it runs on; Pareto "
+                                      "front, robust design, inverse LQR weights")
     tun.add_argument("--road", default="iso-c", help="ISO 8608 class (iso-a ... iso-h)")
     tun.add_argument("--speed", type=float, default=10.0, help="vehicle speed [m/s]")
-    tun.add_argument("--vehicle", default=None, help="parameter TOML")
+    tun.add_argument("--vehicle", default=None,
+                     help="parameter TOML ([vehicle] and [actuator] tables)")
+    tun.add_argument("--loop", default="hydraulic", choices=("hydraulic", "ideal"),
+                     help="hydraulic: the car behind the force loop's lag (1/k_p) at the "
+                          "hydraulic controller period (default); ideal: the ideal-force car "
+                          "at 1 ms")
+    tun.add_argument("--period", type=float, default=None,
+                     help="controller period [s] (default: the loop's)")
+    tun.add_argument("--method", default="refined", choices=("refined", "lmi"),
+                     help="refined: local search with certified margins (default); lmi: one "
+                          "common-Lyapunov SDP (conservative)")
     tun.add_argument("--max-deflection-rms", type=float, default=None,
-                     help="[m]; default 110 mm / 3")
+                     help="[m]; default the travel limit / 3")
     tun.add_argument("--max-tire-load-rms", type=float, default=None,
                      help="[N]; default static wheel load / 3")
-    tun.add_argument("--max-force-rms", type=float, default=None, help="[N]; default 86 kN / 3")
+    tun.add_argument("--max-force-rms", type=float, default=None,
+                     help="[N]; default the actuator's incremental authority / 3")
+    tun.add_argument("--min-gain-margin-db", type=float, default=6.0)
+    tun.add_argument("--min-phase-margin-deg", type=float, default=45.0)
+    tun.add_argument("--min-delay-margin-ms", type=float, default=5.0)
+    tun.add_argument("--allow-fragile", action="store_true",
+                     help="also return designs below the margin floor (flagged), and the "
+                          "minimum-acceleration design without a floor")
+    tun.add_argument("--robust", action="store_true",
+                     help="also a design for every vehicle of m_s -30 %% .. +30 %%, "
+                          "k_t +/-20 %%")
     tun.add_argument("--pareto", type=int, default=0,
-                     help="number of points of the comfort / grip front to write")
-    tun.add_argument("--out", default="results/tuning", help="folder for pareto.csv/png")
+                     help="number of points of the comfort / grip front under the floor")
+    tun.add_argument("--json", action="store_true",
+                     help="print the returned designs as a JSON list, one object per design "
+                          "(null: an unbounded margin)")
+    tun.add_argument("--out", default=None,
+                     help="folder for designs.json/csv (and pareto.csv/png; default "
+                          "results/tuning with --pareto)")
     tun.set_defaults(func=_cmd_tune)
 
     bnd = sub.add_parser("bound", help="full-preview optimal bound on a road record, and "

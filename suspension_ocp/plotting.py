@@ -351,6 +351,21 @@ def plot_force_velocity_envelope(env: Mapping[str, Any], fig: Any = None) -> Any
     return fig
 
 
+def _outliers(v: np.ndarray, factor: float = 4.0) -> np.ndarray:
+    """Mask of values farther than ``factor`` interquartile ranges beyond the quartiles."""
+    if v.size < 4:
+        return np.zeros(v.shape, dtype=bool)
+    q1, q3 = np.percentile(v, [25, 75])
+    spread = max(q3 - q1, 1e-9 * max(abs(q1), abs(q3), 1e-300))
+    return (v < q1 - factor * spread) | (v > q3 + factor * spread)
+
+
+def _limits(values: np.ndarray, pad: float = 0.08) -> tuple[float, float]:
+    lo, hi = float(np.min(values)), float(np.max(values))
+    span = hi - lo if hi > lo else max(abs(hi), 1e-12) * 0.1
+    return lo - pad * span, hi + pad * span
+
+
 def plot_pareto(
     front: Any,
     ax: Any = None,
@@ -358,43 +373,76 @@ def plot_pareto(
 ) -> Any:
     """Scatter RMS body acceleration vs RMS dynamic tire load, coloured by deflection.
 
+    Scales to any vehicle: the axis limits come from the bulk of the front
+    (points beyond four interquartile ranges of the others are outliers,
+    drawn as open triangles on the edge they lie beyond and counted in the
+    legend) and from the marked designs; the colour bar has no offset (its
+    ticks are the deflections themselves), and when the deflection is the
+    same at every point the bar is replaced by that value in the legend.
+
     Parameters
     ----------
     front : ParetoFront
-        From the H2 Pareto sweep of :mod:`suspension_ocp.synthesis.tuning`;
+        From :func:`~suspension_ocp.synthesis.h2.pareto_front` or
+        :func:`~suspension_ocp.synthesis.margin_pareto.margin_pareto_front`;
         only its feasible points are drawn.
     ax : matplotlib Axes, optional
         Drawn into; a new figure is made if omitted. ``plt.show()`` is never called.
     markers : mapping, optional
         ``{label: (rms_body_accel, rms_tire_load)}`` extra designs to mark
-        (passive, LQR, ...).
+        (passive, LQR, ...), in m/s^2 and N.
 
     Returns
     -------
     matplotlib Axes
     """
+    from matplotlib.ticker import ScalarFormatter
+
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.5))
-    ok = front.feasible
-    sc = ax.scatter(
-        front.rms_body_accel[ok],
-        front.rms_dynamic_tire_load[ok] * 1e-3,
-        c=front.rms_suspension_deflection[ok] * 1e3,
-        cmap="viridis",
-        s=22,
-    )
-    for d in np.unique(front.deflection_bounds[ok]):
-        sel = ok & (front.deflection_bounds == d)
-        order = np.argsort(front.rms_body_accel[sel])
-        ax.plot(front.rms_body_accel[sel][order], front.rms_dynamic_tire_load[sel][order] * 1e-3,
-                color="0.6", linewidth=0.8, zorder=0)
-    ax.figure.colorbar(sc, ax=ax, label="RMS suspension deflection (mm)")
-    for label, (acc, load) in (markers or {}).items():
+    ok = np.asarray(front.feasible, dtype=bool)
+    x = np.asarray(front.rms_body_accel, dtype=float)[ok]
+    y = np.asarray(front.rms_dynamic_tire_load, dtype=float)[ok] * 1e-3
+    c = np.asarray(front.rms_suspension_deflection, dtype=float)[ok] * 1e3
+    out = _outliers(x) | _outliers(y)
+    inside = ~out
+    flat = c.size == 0 or np.ptp(c) <= 1e-6 * max(np.abs(c).max(), 1e-300) + 1e-6
+    if flat:
+        label = f"front, RMS deflection {c[0]:.4g} mm" if c.size else "front"
+        sc = ax.scatter(x[inside], y[inside], color="C0", s=22, label=label)
+    else:
+        sc = ax.scatter(x[inside], y[inside], c=c[inside], cmap="viridis", s=22,
+                        vmin=c.min(), vmax=c.max())
+        bar = ax.figure.colorbar(sc, ax=ax, label="RMS suspension deflection (mm)")
+        fmt = ScalarFormatter(useOffset=False)
+        fmt.set_scientific(False)
+        bar.formatter = fmt
+        bar.update_ticks()
+    bounds = np.asarray(front.deflection_bounds, dtype=float)[ok]
+    for d in np.unique(bounds[inside]):
+        sel = inside & (bounds == d)
+        order = np.argsort(x[sel])
+        ax.plot(x[sel][order], y[sel][order], color="0.6", linewidth=0.8, zorder=0)
+    mk = dict(markers or {})
+    xs = np.concatenate([x[inside], [v[0] for v in mk.values()]])
+    ys = np.concatenate([y[inside], [v[1] * 1e-3 for v in mk.values()]])
+    if xs.size:
+        ax.set_xlim(*_limits(xs))
+        ax.set_ylim(*_limits(ys))
+    for label, (acc, load) in mk.items():
         ax.plot([acc], [load * 1e-3], marker="*", markersize=11, linestyle="none", label=label)
-    if markers:
-        ax.legend()
+    if out.any():
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        ox, oy = np.clip(x[out], x0, x1), np.clip(y[out], y0, y1)
+        ax.scatter(ox, oy, marker="^", facecolors="none", edgecolors="C3", s=50, clip_on=False,
+                   label=f"{int(out.sum())} point(s) off scale, drawn on the edge (up to "
+                         f"{x[out].max():.3g} m/s$^2$, {y[out].max():.3g} kN)")
+    if mk or out.any() or flat:
+        ax.legend(fontsize="small")
     ax.set_xlabel("RMS body acceleration (m/s$^2$)")
     ax.set_ylabel("RMS dynamic tire load (kN)")
-    ax.set_title("H2 Pareto front")
+    ax.set_title("H2 Pareto front" + (" under the margin floor" if getattr(
+        front, "floor", None) is not None else ""))
     ax.grid(True, alpha=0.3)
     return ax

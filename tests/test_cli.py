@@ -138,16 +138,95 @@ def test_margins_exit_0_when_met_and_1_naming_the_violated_margin(capsys):
 def test_tune_writes_a_front_that_respects_its_bounds(capsys, tmp_path):
     import csv
 
-    code, out, _ = run(capsys, "tune", "--pareto", "6", "--out", str(tmp_path),
-                       "--max-deflection-rms", "0.004")
+    code, out, _ = run(capsys, "tune", "--pareto", "4", "--out", str(tmp_path),
+                       "--max-deflection-rms", "0.006")
     assert code == 0, out
     rows = list(csv.DictReader(open(tmp_path / "pareto.csv")))
-    assert len(rows) == 6
+    assert len(rows) == 4
     assert (tmp_path / "pareto.png").stat().st_size > 10_000
     defl_key = next(k for k in rows[0] if k.startswith("rms_suspension_deflection"))
     for row in rows:
         if row[defl_key] not in ("", "nan"):
-            assert float(row[defl_key]) <= 0.004 * (1 + 1e-4)
+            assert float(row[defl_key]) <= 0.006 * (1 + 1e-4)
+            assert float(row["phase_margin [deg]"]) >= 45.0
+            assert float(row["delay_margin [ms]"]) >= 5.0
+
+
+TUNE_KEYS = {"name", "gain_margin_db", "phase_margin_deg", "delay_margin_ms", "disk_margin",
+             "rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load",
+             "rms_actuator_force", "K", "period_s", "meets_floor", "hydraulic_loop"}
+
+
+def _check_tuned(designs, vehicle):
+    """Every returned design meets the floor where it runs, checked here independently."""
+    import numpy as np
+    from synthesis_reference import sampled_rms
+
+    from suspension_ocp.models.quarter_car import quarter_car
+    from suspension_ocp.studies.hydraulic_loop import hydraulic_loop_margins
+    from suspension_ocp.synthesis.loop_plants import actuator_force_authority, with_actuator_lag
+    from suspension_ocp.synthesis.margins import loop_margins, margin_check
+
+    floor = dict(min_gain_margin_db=6.0, min_phase_margin_deg=45.0, min_delay_margin_ms=5.0)
+    sys = with_actuator_lag(quarter_car(vehicle).linearize(), 1 / 300)
+    for d in designs:
+        assert TUNE_KEYS <= set(d), set(TUNE_KEYS) - set(d)
+        K, T = np.array([d["K"]]), d["period_s"]
+        assert T == pytest.approx(2e-4)
+        assert margin_check(loop_margins(sys, K, period=T), **floor) == []
+        hyd = hydraulic_loop_margins(K, sys.state_names, vehicle=vehicle)
+        assert margin_check(hyd, **floor) == []
+        assert d["phase_margin_deg"] >= 45 and d["delay_margin_ms"] >= 5
+        assert d["gain_margin_db"] is None or d["gain_margin_db"] >= 6
+        rms = sampled_rms(sys, K, T)
+        assert rms["actuator_force"] <= actuator_force_authority(vehicle) / 3 * (1 + 1e-4)
+        assert d["rms_body_accel"] == pytest.approx(rms["body_accel"], rel=1e-6)
+
+
+def test_tune_json_designs_meet_the_floor_for_the_truck(capsys, vehicle):
+    code, out, _ = run(capsys, "tune", "--json", "--robust")
+    assert code == 0
+    designs = json.loads(out)
+    assert [d["name"] for d in designs] == ["min_accel", "robust"]
+    assert all(d["meets_floor"] for d in designs)
+    _check_tuned(designs, vehicle)
+
+
+def test_tune_json_designs_meet_the_floor_for_a_passenger_car(capsys, tmp_path):
+    from synthesis_reference import passenger_car
+
+    car = passenger_car()
+    path = tmp_path / "car.toml"
+    path.write_text("[vehicle]\n" + "\n".join(
+        f"{k} = {getattr(car, k)!r}" for k in ("sprung_mass", "unsprung_mass",
+                                              "suspension_stiffness", "suspension_damping",
+                                              "tire_stiffness")) + "\n")
+    code, out, err = run(capsys, "tune", "--json", "--vehicle", str(path), "--out",
+                         str(tmp_path / "out"))
+    assert code == 0, err
+    designs = json.loads(out)
+    _check_tuned(designs, car)
+    # the gains written for later use are the ones printed
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "out" / "designs.csv")))
+    assert [r["name"] for r in rows] == [d["name"] for d in designs]
+    ks = [float(v) for k, v in rows[0].items() if k.startswith("K[")]
+    assert ks == pytest.approx(designs[0]["K"], rel=1e-15)
+
+
+def test_tune_hides_fragile_designs_unless_asked(capsys):
+    code, out, _ = run(capsys, "tune", "--json", "--allow-fragile")
+    assert code == 0
+    designs = {d["name"]: d for d in json.loads(out)}
+    fragile = designs["min_accel_no_floor"]
+    assert not fragile["meets_floor"]  # the unconstrained H2 optimum: PM about 12 deg
+    assert fragile["phase_margin_deg"] < 45
+    code, out, _ = run(capsys, "tune")
+    assert code == 0
+    assert "min_accel_no_floor" not in out and "FRAGILE" not in out
+    for word in ("GM-", "PM", "delay", "disk", "accel", "tire", "force"):
+        assert word in out
 
 
 def test_simulate_unilateral_tire(capsys, vehicle):

@@ -258,3 +258,49 @@ def test_plot_pareto_draws_the_feasible_points(sys):
     assert len(pts) == ok.sum() == 2
     np.testing.assert_allclose(pts[:, 0], front.rms_body_accel[ok])
     plt.close(ax.figure)
+
+
+def _fake_front(accel, load, defl):
+    from types import SimpleNamespace
+
+    accel, load, defl = (np.asarray(a, dtype=float) for a in (accel, load, defl))
+    return SimpleNamespace(feasible=np.isfinite(accel), rms_body_accel=accel,
+                           rms_dynamic_tire_load=load, rms_suspension_deflection=defl,
+                           deflection_bounds=np.full(accel.size, 0.0367))
+
+
+def test_plot_pareto_scales_to_a_car_with_an_outlier_and_a_constant_deflection():
+    import matplotlib.pyplot as plt
+
+    from suspension_ocp.plotting import plot_pareto
+
+    # the car figure: one point at 71 m/s^2, deflection 36.66 mm everywhere
+    accel = [0.2, 0.25, 0.3, 0.4, 0.5, 71.0]
+    load = [1400, 1350, 1300, 1250, 1200, 1150]
+    front = _fake_front(accel, load, np.full(6, 0.036663))
+    ax = plot_pareto(front, markers={"PS": (0.88, 1197.0)})
+    x0, x1 = ax.get_xlim()
+    assert x1 < 2.0  # the bulk and the marker set the scale, not the outlier
+    assert len(ax.figure.axes) == 1  # no colour bar for a constant deflection
+    legend = " ".join(t.get_text() for t in ax.get_legend().get_texts())
+    assert "off scale" in legend and "36.66" in legend
+    outliers = ax.collections[-1].get_offsets()
+    assert len(outliers) == 1 and outliers[0][0] == pytest.approx(x1)  # drawn on the edge
+    plt.close(ax.figure)
+
+
+def test_plot_pareto_colour_bar_has_no_offset():
+    import matplotlib.pyplot as plt
+
+    from suspension_ocp.plotting import plot_pareto
+
+    front = _fake_front([0.8, 0.9, 1.1], [4700, 4400, 4200], [0.036661, 0.036664, 0.036668])
+    ax = plot_pareto(front)
+    fig = ax.figure
+    fig.canvas.draw()
+    bar_ax = fig.axes[1]
+    assert bar_ax.yaxis.get_offset_text().get_text() == ""
+    ticks = [float(t.get_text().replace("\u2212", "-")) for t in bar_ax.get_yticklabels()
+             if t.get_text()]
+    assert all(36.6 < t < 36.7 for t in ticks)  # the deflections themselves, in mm
+    plt.close(fig)

@@ -44,7 +44,7 @@ from ..synthesis.lqr import LQRResult, paper_lqr
 from ..synthesis.lqr_tuning import search_lqr_weights
 
 __all__ = ["Design", "DESIGNS", "build_design", "design_names", "FORCE_LOOP_GAIN",
-           "tuned_lqr"]
+           "IDEAL_PERIOD", "tuned_lqr"]
 
 FORCE_LOOP_GAIN = 300.0
 """k_p of the inner force loop (27) (1/s); see the module docstring."""
