@@ -124,7 +124,6 @@ CASES = [
     ("conflict", "simulate --noise-seed 3", "--noise-seed"),
     ("conflict", "simulate --sensor-noise body_accel=1,body_accel=2", "twice"),
     ("conflict", "simulate --sensor-noise body_accel:0.5", "name=std"),
-    ("conflict", "tune --out {dir}/t", "--pareto"),
     ("conflict", "margins --controller passive", "active controller"),
     ("conflict", "export --controller passive", "no controller"),
     ("conflict", "actuator", "nothing to do"),

@@ -50,7 +50,7 @@ from ..synthesis.lqr_tuning import search_lqr_weights
 from ..validation import check_bool, check_instance, check_number
 
 __all__ = ["Design", "DESIGNS", "build_design", "design_names", "FORCE_LOOP_GAIN",
-           "OUTER_PERIOD", "FORCE_LOOP_PERIOD", "tuned_lqr"]
+           "OUTER_PERIOD", "FORCE_LOOP_PERIOD", "IDEAL_PERIOD", "tuned_lqr"]
 
 FORCE_LOOP_GAIN = 300.0
 """k_p of the inner force loop (27) (1/s); see the module docstring."""

@@ -49,9 +49,9 @@ import numpy as np
 from ..exceptions import ControllerError, SuspensionOCPError
 from ..labels import plain_labels, strip_tick, strip_unit, tick_label
 from ..models.linear import LinearSystem
-from ..validation import check_number
+from ..validation import check_int, check_number
 
-__all__ = ["LinearController", "as_linear_controller", "sampled_plant",
+__all__ = ["LinearController", "as_linear_controller", "sampled_plant", "held_over",
            "discrete_closed_loop", "loop_transfer", "lifted_plant"]
 
 
@@ -125,7 +125,9 @@ def as_linear_controller(
     Parameters
     ----------
     plant : LinearSystem
-        Continuous-time plant with one control input.
+        Plant with one control input: continuous (sampled at the controller's
+        period) or already discrete, e.g. a linearised inner loop, whose own
+        period and output timing are then used as they are.
     controller : LinearSystem, array_like or tuple
         * a :class:`LinearSystem` from plant outputs (``input_names``) to the
           plant input (one output), continuous or discrete, e.g. from
@@ -147,10 +149,6 @@ def as_linear_controller(
         raise SuspensionOCPError(
             f"plant must be a LinearSystem (plant.linearize()); got {type(plant).__name__}"
         )
-    if plant.is_discrete:
-        raise SuspensionOCPError(
-            "plant must be continuous-time; the loop samples it at the controller's period"
-        )
     if len(plant.input_names) != 1:
         raise ControllerError(
             f"the loop is single-input; the plant has {len(plant.input_names)} inputs "
@@ -158,6 +156,14 @@ def as_linear_controller(
         )
     if period is not None:
         period = check_number("period", period, "s", error=ControllerError)
+    if plant.is_discrete:  # already sampled (e.g. a linearised inner loop): its own period
+        if period is not None and abs(period - plant.period) > 1e-12 * period:
+            raise ControllerError(
+                f"period = {period} s differs from the discrete plant's period {plant.period} s"
+            )
+        period = plant.period
+        if isinstance(controller, LinearSystem) and not controller.is_discrete:
+            raise ControllerError("a discrete plant needs a discrete (or static) controller")
     if isinstance(controller, LinearSystem):
         if controller.is_discrete:
             if period is not None and abs(period - controller.period) > 1e-12 * period:
@@ -276,6 +282,37 @@ def sampled_plant(
         D=np.zeros_like(d.D),
         state_names=d.state_names + tuple(f"u_prev.{u}" for u in d.input_names),
     )
+
+
+def held_over(sys: LinearSystem, ratio: int) -> LinearSystem:
+    """A discrete system seen from a slower rate: inputs held over ``ratio`` periods.
+
+    ``x[k + ratio] = A^ratio x[k] + (sum_i A^i B) u[k] + (sum_i A^i E) w[k]`` with
+    ``u`` and ``w`` held over the frame, outputs sampled at the frame's start
+    (``C``, ``D``, ``F`` unchanged): the loop an outer controller at
+    ``ratio * period`` sees through an inner loop closed at ``period``.
+
+    Parameters
+    ----------
+    sys : LinearSystem
+        Discrete-time system.
+    ratio : int
+        Periods per frame, >= 1.
+
+    Returns
+    -------
+    LinearSystem
+        Discrete at ``ratio * sys.period``.
+    """
+    if not isinstance(sys, LinearSystem) or not sys.is_discrete:
+        raise SuspensionOCPError("held_over needs a discrete LinearSystem")
+    ratio = check_int("ratio", ratio, minimum=1, error=SuspensionOCPError)
+    A, B, E = np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.E)
+    Ar, Br, Er = np.eye(A.shape[0]), np.zeros_like(B), np.zeros_like(E)
+    for _ in range(ratio):
+        Br, Er = A @ Br + B, A @ Er + E
+        Ar = A @ Ar
+    return dataclasses.replace(sys, A=Ar, B=Br, E=Er, period=sys.period * ratio)
 
 
 def _tick_maps(d: LinearSystem, ticks: int) -> list[tuple[np.ndarray, ...]]:
@@ -473,6 +510,11 @@ def discrete_closed_loop(
         outputs and the command (per tick for a lifted controller, ``ticks``
         set).
     """
+    if isinstance(plant, LinearSystem) and plant.is_discrete:
+        raise SuspensionOCPError(
+            "plant must be continuous-time; discrete_closed_loop samples it at the controller's "
+            "period"
+        )
     ctrl = as_linear_controller(plant, controller, period=period, measurements=measurements)
     if ctrl.period is None:
         raise ControllerError(
@@ -548,7 +590,8 @@ def loop_transfer(
     Parameters
     ----------
     plant : LinearSystem
-        Continuous-time plant with one control input.
+        Plant with one control input, continuous or already discrete (see
+        :func:`as_linear_controller`).
     controller : LinearSystem, array_like or tuple
         See :func:`as_linear_controller`.
     period : float, optional
@@ -574,7 +617,10 @@ def loop_transfer(
     T = ctrl.period
     Cm, Dm, _ = _measured_rows(plant, ctrl)
     A, B = plant.A, plant.B
-    if T is not None:
+    if plant.is_discrete:  # the plant's own sampling and output timing
+        if ctrl.state_feedback:
+            Cm, Dm = np.eye(A.shape[0]), np.zeros((A.shape[0], 1))
+    elif T is not None:
         delay = _needs_delay(Cm, Dm, ctrl)
         sp = sampled_plant(plant, T, delayed_feedthrough=delay)
         A, B = sp.A, sp.B
