@@ -19,67 +19,167 @@ from .metrics import METRIC_UNITS
 __all__ = ["main"]
 
 
+def _design_spec(args: argparse.Namespace):
+    """The design file of ``--design`` (None without one); it excludes ``--vehicle``."""
+    path = getattr(args, "design", None)
+    if path is None:
+        return None
+    if getattr(args, "vehicle", None) is not None:
+        raise SuspensionOCPError(
+            "pass --design or --vehicle, not both: the design file holds its vehicle"
+        )
+    if getattr(args, "design_spec_", None) is None:
+        from .studies.design_file import read_design_file
+
+        args.design_spec_ = read_design_file(path)
+    return args.design_spec_
+
+
+def _vehicle_source(args: argparse.Namespace):
+    """``--vehicle`` (a shipped name or a file) as a VehicleSource; None: not given."""
+    name = getattr(args, "vehicle", None)
+    if name is None:
+        return None
+    if getattr(args, "vehicle_source_", None) is None:
+        from .studies.design_file import load_vehicle
+
+        args.vehicle_source_ = load_vehicle(name)
+    return args.vehicle_source_
+
+
 def _vehicle(args: argparse.Namespace):
     from .params import VehicleParams
 
-    return VehicleParams.from_toml(args.vehicle) if args.vehicle else VehicleParams.paper()
+    spec = _design_spec(args)
+    if spec is not None:
+        return spec.vehicle
+    src = _vehicle_source(args)
+    return VehicleParams.paper() if src is None else src.vehicle
 
 
 def _actuator(args: argparse.Namespace):
-    path = getattr(args, "vehicle", None)
-    try:
-        from .models.hydraulic.params import ActuatorParams
-    except ImportError:  # pragma: no cover - during development only
-        return None
-    return ActuatorParams.from_toml(path) if path else ActuatorParams.paper()
+    """The actuator given by ``--design`` or the vehicle file; None: the design's default."""
+    spec = _design_spec(args)
+    if spec is not None:
+        return spec.actuator
+    src = _vehicle_source(args)
+    return None if src is None else src.actuator
+
+
+def _vehicle_label(args: argparse.Namespace) -> str:
+    if getattr(args, "design", None):
+        return f"from design file {args.design}"
+    src = _vehicle_source(args)
+    return "paper (Table 4)" if src is None else src.label
+
+
+def _road(value: str | None, default: str, *, allow_file: bool = False) -> str:
+    """``--road`` in canonical form (iso-a .. iso-h, bump), or a one-line error."""
+    from .road import parse_road_name
+
+    return parse_road_name(default if value is None else value, allow_file=allow_file)
+
+
+def _controller(args: argparse.Namespace, default: str) -> str:
+    spec = _design_spec(args)
+    if spec is None:
+        return default if args.controller is None else args.controller
+    if args.controller is not None and args.controller != spec.name:
+        raise SuspensionOCPError(
+            f"--controller {args.controller} differs from the design file's controller "
+            f"{spec.name!r}; drop --controller or use another design file"
+        )
+    return spec.name
+
+
+def _build(args: argparse.Namespace, name: str, *, speed: float, road_class: str,
+           ideal_force: bool | None = None, tire: str | None = None):
+    """The design ``name`` for the command's vehicle or design file."""
+    from .studies.paper import study_design
+
+    spec = _design_spec(args)
+    if spec is not None and spec.name == name:
+        for flag, given, held in (("--ideal-force", ideal_force, spec.ideal_force),
+                                  ("--tire", tire, spec.tire)):
+            if given is not None and given != held:
+                raise SuspensionOCPError(
+                    f"{flag} {given} differs from the design file's {held}; drop {flag} or "
+                    "edit the design file"
+                )
+        from .studies.designs import build_design
+
+        return build_design(name, **spec.build_arguments())
+    return study_design(name, vehicle=None if spec is not None else _vehicle(args),
+                        actuator=None if spec is not None else _actuator(args), design=spec,
+                        speed=speed, road_class=road_class, ideal_force=bool(ideal_force),
+                        tire=tire or "linear")
+
+
+def _fixed_by_design(args: argparse.Namespace, *flags: str) -> None:
+    """With --design, the design speed and road are the file's: refuse them as flags."""
+    if getattr(args, "design", None) is None:
+        return
+    given = [f"--{f.replace('_', '-')}" for f in flags if getattr(args, f, None) is not None]
+    if given:
+        raise SuspensionOCPError(
+            f"{', '.join(given)}: the design file fixes the design speed and road class; drop "
+            "them or edit the design file"
+        )
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .road import road_from_name
+    from .road import design_road_class, road_from_name
     from .sim.simulate import simulate
-    from .studies.designs import build_design
 
-    vehicle = _vehicle(args)
-    actuator = _actuator(args)
-    road_name = "file" if args.road_file else args.road
-    design = build_design(args.controller, vehicle=vehicle, actuator=actuator,
-                          speed=args.speed, road_class=_road_class(road_name),
-                          ideal_force=args.ideal_force, tire=args.tire)
+    spec = _design_spec(args)
+    name = _controller(args, "passive")
+    default_road = "iso-c" if spec is None else f"iso-{spec.road_class.lower()}"
+    road_name = "file" if args.road_file else _road(args.road, default_road, allow_file=True)
+    speed = (10.0 if spec is None else spec.speed) if args.speed is None else args.speed
+    road_class = design_road_class(road_name)
+    design = _build(args, name, speed=speed, road_class=road_class,
+                    ideal_force=args.ideal_force, tire=args.tire)
     road_dt = args.road_dt if road_name.startswith("iso-") else design.dt
-    road = road_from_name(road_name, speed=args.speed, duration=args.duration,
+    road = road_from_name(road_name, speed=speed, duration=args.duration,
                           dt=road_dt, seed=args.seed, road_file=args.road_file)
     noise = _parse_noise(args.sensor_noise)
     result = simulate(design.plant, design.controller, road, dt=design.dt,
                       duration=min(args.duration, float(road.time[-1])), sensor_noise=noise,
                       rng=np.random.default_rng(args.noise_seed) if noise else None)
     settings = {
-        "controller": args.controller,
+        "controller": name,
         "road": road_name if not args.road_file else f"file:{args.road_file}",
-        "speed": args.speed,
+        "speed": speed,
+        "design_speed": design.spec.speed,
+        "design_road_class": design.spec.road_class,
         "duration": float(result.metadata["duration_s"]),
         "seed": args.seed,
         "dt": design.dt,
         "road_dt": road_dt,
-        "ideal_force": args.ideal_force,
-        "tire": args.tire,
+        "ideal_force": design.spec.ideal_force,
+        "tire": design.spec.tire,
         "sensor_noise": noise,
         "noise_seed": args.noise_seed if noise else None,
-        "vehicle": args.vehicle or "paper (Table 4)",
+        "vehicle": _vehicle_label(args),
+        "design_notes": list(design.notes),
     }
     if args.plot:
         from .plotting import plot_time_series, save_figure
 
-        save_figure(plot_time_series([result], title=f"{args.controller} on {road_name}"),
-                    args.plot)
+        save_figure(plot_time_series([result], title=f"{name} on {road_name}"), args.plot)
     if args.save:
         result.save(args.save)
     if args.json:
         print(json.dumps({**result.metrics, "settings": settings}))
     else:
-        print(f"{args.controller} on {settings['road']} at {args.speed:g} m/s, "
-              f"{settings['duration']:g} s, seed {args.seed}")
+        print(f"{name} on {settings['road']} at {speed:g} m/s, "
+              f"{settings['duration']:g} s, seed {args.seed}; designed for class "
+              f"{design.spec.road_class} at {design.spec.speed:g} m/s; vehicle "
+              f"{settings['vehicle']}")
+        for note in design.notes:
+            print(f"  note: {note}")
         for key, value in result.metrics.items():
             unit = METRIC_UNITS.get(key, "")
             text = str(value) if isinstance(value, bool) else f"{value:.6g}"
@@ -105,8 +205,17 @@ def _parse_noise(spec: str | None) -> dict[str, float]:
     return out
 
 
-def _road_class(road_name: str) -> str:
-    return road_name[4:].upper() if road_name.startswith("iso-") else "C"
+def _design_road(args: argparse.Namespace, spec, *, quiet: bool = False) -> str:
+    """The design road class of ``--road`` (the file's with --design); prints the bump's."""
+    from .road import design_road_class
+
+    if spec is not None:
+        return spec.road_class
+    road = _road(args.road, "iso-c")
+    if road == "bump" and not quiet:
+        print("design road: ISO 8608 class C (the study's design road; the bump has no "
+              "roughness class)")
+    return design_road_class(road)
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
@@ -132,7 +241,10 @@ def _cmd_params(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .studies.paper import run_paper_study
 
-    run_paper_study(Path(args.out), fast=args.fast, progress=True)
+    spec = _design_spec(args)
+    run_paper_study(Path(args.out), fast=args.fast, progress=True, design=spec,
+                    vehicle=None if spec is not None else _vehicle(args),
+                    actuator=None if spec is not None else _actuator(args))
     return 0
 
 
@@ -146,14 +258,32 @@ def _cmd_actuator(args: argparse.Namespace) -> int:
         )
     vehicle = _vehicle(args)
     actuator = _actuator(args)
+    if actuator is None:
+        from .models.hydraulic.params import ActuatorParams
+        from .models.hydraulic.sizing import size_actuator
+        from .params import VehicleParams
+
+        if vehicle == VehicleParams.paper():
+            actuator = ActuatorParams.paper()
+        else:
+            sized = size_actuator(vehicle)
+            actuator = sized.actuator
+            print("actuator: none given, sized for the vehicle (size_actuator):")
+            for note in sized.notes:
+                print(f"  {note}")
     if args.report:
         print(report_text(vehicle, actuator))
     if args.figures:
         import numpy as np
 
+        from .models.coupled import hydraulic_quarter_car
         from .plotting import plot_force_step, plot_force_velocity_envelope, save_figure
+        from .studies.design_rules import force_limit, force_loop_gain
 
-        k_p, step = 300.0, 30e3
+        k_p, _ = force_loop_gain(hydraulic_quarter_car(vehicle, actuator),
+                                 outer_crossover=float("nan"))
+        # a third of the authority: inside the envelope, where (27) is first order
+        step = force_limit(vehicle, actuator) / 3.0
         res = force_step_response(vehicle=vehicle, actuator=actuator, k_p=k_p, step=step)
         out = Path(args.figures)
         paths = [save_figure(plot_force_step(res, k_p=k_p, step=step),
@@ -168,14 +298,23 @@ def _cmd_actuator(args: argparse.Namespace) -> int:
 
 
 def _active_design(args: argparse.Namespace, speed: float | None = None):
-    from .studies.designs import build_design
+    """The outer loop of ``--controller`` (or the design file's) on the ideal-force car."""
+    from .studies.paper import study_design
 
-    if args.controller == "passive":
+    spec = _design_spec(args)
+    name = _controller(args, "lqg")
+    if name == "passive":
         raise SuspensionOCPError("margins need an active controller (lqr, lqg or fpl); "
                                  "the passive suspension has no loop to break")
-    return build_design(args.controller, vehicle=_vehicle(args),
-                        speed=args.speed if speed is None else speed,
-                        road_class=_road_class(args.road), ideal_force=True)
+    _fixed_by_design(args, "speed", "road")
+    if spec is not None:
+        return study_design(name, design=spec, ideal_force=True, road_class=spec.road_class,
+                            speed=spec.speed if speed is None else speed)
+    design_speed = speed if speed is not None else (10.0 if args.speed is None else args.speed)
+    return study_design(name, vehicle=_vehicle(args), actuator=_actuator(args),
+                        speed=design_speed, road_class=_design_road(args, None, quiet=speed
+                                                                    is not None),
+                        ideal_force=True)
 
 
 def _cmd_margins(args: argparse.Namespace) -> int:
@@ -189,8 +328,10 @@ def _cmd_margins(args: argparse.Namespace) -> int:
     design = _active_design(args)
     margins = loop_margins(design.margin_plant, design.margin_controller.linearize(),
                            loop="force command of the ideal-force quarter car")
-    print(f"{args.controller}: loop broken at the force command (ideal-force quarter car, "
-          f"linearised; controller sampled at {design.margin_controller.period * 1e3:g} ms)")
+    print(f"{design.name}: loop broken at the force command (ideal-force quarter car, "
+          f"linearised; controller sampled at {design.margin_controller.period * 1e3:g} ms; "
+          f"designed for class {design.spec.road_class} at {design.spec.speed:g} m/s; "
+          f"vehicle {_vehicle_label(args)})")
     print(margins.summary())
     violations = [f"nominal: {v}" for v in margin_check(margins, **bounds)]
     if args.robust:
@@ -222,36 +363,41 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
     from .models.quarter_car import quarter_car
     from .plotting import plot_pareto, save_figure
-    from .studies.designs import build_design, tuned_lqr
+    from .studies.design_rules import force_limit
     from .synthesis.covariance import closed_loop_rms, controller_rms
     from .synthesis.h2 import RMSBounds, h2_state_feedback, pareto_front
     from .synthesis.inverse_lqr import inverse_lqr
+    from .synthesis.lqr import paper_lqr
 
-    vehicle = _vehicle(args)
+    spec = _design_spec(args)
+    _fixed_by_design(args, "speed", "road")
+    speed = spec.speed if spec is not None else (10.0 if args.speed is None else args.speed)
+    road_class = _design_road(args, spec)
+    lqr_design = _build(args, "lqr", speed=speed, road_class=road_class, ideal_force=True)
+    vehicle, actuator = lqr_design.spec.vehicle, lqr_design.spec.actuator
     sys_lin = quarter_car(vehicle).linearize()
-    road_class = _road_class(args.road)
-    bounds = RMSBounds.paper(vehicle, suspension_deflection=args.max_deflection_rms,
+    bounds = RMSBounds.paper(vehicle, force_authority=force_limit(vehicle, actuator),
+                             suspension_deflection=args.max_deflection_rms,
                              dynamic_tire_load=args.max_tire_load_rms,
                              actuator_force=args.max_force_rms)
-    design = h2_state_feedback(sys_lin, roughness=road_class, speed=args.speed, bounds=bounds)
+    print(f"tuning for class {road_class} at {speed:g} m/s; vehicle {_vehicle_label(args)}")
+    design = h2_state_feedback(sys_lin, roughness=road_class, speed=speed, bounds=bounds)
     print(design.summary())
     inv = inverse_lqr(sys_lin, design.K, structure="paper")
     print(inv.summary())
     if args.pareto:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        front = pareto_front(sys_lin, roughness=road_class, speed=args.speed,
+        front = pareto_front(sys_lin, roughness=road_class, speed=speed,
                              tire_load_bounds=args.pareto, bounds=bounds, progress=True)
         csv_path = front.to_csv(out / "pareto.csv")
         zero = np.zeros((1, sys_lin.n_states))
-        points = {"PS": closed_loop_rms(sys_lin, zero, roughness=road_class, speed=args.speed),
-                  "LQR": closed_loop_rms(sys_lin, tuned_lqr(vehicle).K, roughness=road_class,
-                                         speed=args.speed)}
-        fpl = build_design("fpl", vehicle=vehicle, speed=args.speed, road_class=road_class,
-                           ideal_force=True)
+        K_lqr = paper_lqr(sys_lin, **lqr_design.spec.weights).K
+        points = {"PS": closed_loop_rms(sys_lin, zero, roughness=road_class, speed=speed),
+                  "LQR": closed_loop_rms(sys_lin, K_lqr, roughness=road_class, speed=speed)}
+        fpl = _build(args, "fpl", speed=speed, road_class=road_class, ideal_force=True)
         points["FPL"] = controller_rms(sys_lin, fpl.margin_controller.linearize(),
-                                       roughness=road_class,
-                                       speed=args.speed)
+                                       roughness=road_class, speed=speed)
         markers = {k: (v["body_accel"], v["dynamic_tire_load"]) for k, v in points.items()}
         ax = plot_pareto(front, markers=markers)
         png = save_figure(ax.figure, out / "pareto.png")
@@ -263,14 +409,19 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     from .road import road_from_name
     from .studies.paper import LABELS, design_scores
 
-    road_name = "file" if args.road_file else args.road
+    spec = _design_spec(args)
+    road_name = "file" if args.road_file else _road(args.road, "iso-c", allow_file=True)
     road = road_from_name(road_name, speed=args.speed, duration=args.duration,
                           dt=args.road_dt if road_name.startswith("iso-") else 1e-3,
                           seed=args.seed, road_file=args.road_file)
-    bound, scores = design_scores(road, duration=min(args.duration, float(road.time[-1])))
+    bound, scores = design_scores(road, duration=min(args.duration, float(road.time[-1])),
+                                  design=spec,
+                                  vehicle=None if spec is not None else _vehicle(args),
+                                  actuator=None if spec is not None else _actuator(args))
     print(f"optimal bound on {road_name} at {args.speed:g} m/s, {bound.time[-1] + 1e-3:g} s "
           f"(IPOPT {bound.status}, {bound.solve_time:.1f} s); objective: mean of "
-          "mean(x^2)/RMS_passive^2 over accel, deflection, tire load")
+          f"mean(x^2)/RMS_passive^2 over accel, deflection, tire load; vehicle "
+          f"{_vehicle_label(args)}")
     print(f"  {'bound':<8} {bound.objective:.4f}")
     for name, score in scores.items():
         print(f"  {LABELS.get(name, name):<8} {score:.4f}  ({score / bound.objective:.2f} x bound)")
@@ -279,19 +430,39 @@ def _cmd_bound(args: argparse.Namespace) -> int:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from .export import build_shared_library, export_controller
-    from .studies.designs import build_design
 
-    if args.controller == "passive":
+    spec = _design_spec(args)
+    name = _controller(args, "fpl")
+    if name == "passive":
         raise SuspensionOCPError("the passive suspension has no controller to export")
-    design = build_design(args.controller, vehicle=_vehicle(args), actuator=_actuator(args),
-                          speed=args.speed, road_class=_road_class(args.road),
-                          ideal_force=args.ideal_force)
-    exp = export_controller(design.controller, args.out, name=f"{args.controller}_step")
+    _fixed_by_design(args, "speed", "road")
+    if spec is not None:
+        design = _build(args, name, speed=spec.speed, road_class=spec.road_class,
+                        ideal_force=args.ideal_force)
+    else:
+        design = _build(args, name, speed=10.0 if args.speed is None else args.speed,
+                        road_class=_design_road(args, None), ideal_force=bool(args.ideal_force))
+    exp = export_controller(design.controller, args.out, name=f"{name}_step")
     print(f"wrote {exp.c_file}, {exp.h_file} and {exp.manifest} "
-          f"(period {design.controller.period * 1e3:g} ms)")
+          f"(period {design.controller.period * 1e3:g} ms; designed for class "
+          f"{design.spec.road_class} at {design.spec.speed:g} m/s; vehicle "
+          f"{_vehicle_label(args)})")
     if args.build:
         print(f"built {build_shared_library(exp)}")
     return 0
+
+
+_ROAD_HELP = ("iso-a ... iso-h (ISO 8608 class, case-insensitive) or bump (0.11 m at 1 s); a "
+              "bump run is designed for class C, and says so")
+_VEHICLE_HELP = ("a shipped vehicle (truck, car) or a vehicle TOML ([vehicle], optional "
+                 "[actuator]; without one an actuator is sized for the vehicle); default truck")
+_DESIGN_HELP = ("a design file (Design.save(): [design], [vehicle], [actuator] and the "
+                "controller tables); excludes --vehicle")
+
+
+def _vehicle_options(cmd: argparse.ArgumentParser) -> None:
+    cmd.add_argument("--vehicle", default=None, help=_VEHICLE_HELP)
+    cmd.add_argument("--design", default=None, help=_DESIGN_HELP)
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -304,25 +475,27 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     sim = sub.add_parser("simulate", help="simulate one controller on one road")
-    sim.add_argument("--controller", default="passive", choices=design_names())
-    sim.add_argument("--road", default="iso-c",
-                     help="iso-a ... iso-h (ISO 8608 class) or bump (0.11 m at 1 s)")
+    sim.add_argument("--controller", default=None, choices=design_names(),
+                     help="default passive (or the design file's)")
+    sim.add_argument("--road", default=None, help=_ROAD_HELP + "; default iso-c (or the "
+                     "design file's class)")
     sim.add_argument("--road-file", default=None, help="CSV of distance [m], height [m]")
-    sim.add_argument("--speed", type=float, default=10.0, help="vehicle speed [m/s]")
+    sim.add_argument("--speed", type=float, default=None,
+                     help="vehicle speed [m/s]; default 10 (or the design file's)")
     sim.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     sim.add_argument("--seed", type=int, default=0, help="random road seed")
     sim.add_argument("--road-dt", type=float, default=0.01,
                      help="step of the random road [s] (the paper's 0.01 s; interpolated)")
-    sim.add_argument("--ideal-force", action="store_true",
+    sim.add_argument("--ideal-force", action="store_true", default=None,
                      help="drive an ideal force actuator instead of the hydraulic cylinder")
     sim.add_argument("--sensor-noise", default=None,
                      help="white measurement noise, name=std pairs in output units, e.g. "
                           "body_accel=0.05,suspension_deflection=1e-4")
     sim.add_argument("--noise-seed", type=int, default=0, help="seed of the sensor noise")
-    sim.add_argument("--tire", default="linear", choices=("linear", "unilateral"),
-                     help="linear (the paper's: the tire also pulls) or unilateral "
+    sim.add_argument("--tire", default=None, choices=("linear", "unilateral"),
+                     help="linear (the paper's: the tire also pulls; default) or unilateral "
                           "(the wheel leaves the road)")
-    sim.add_argument("--vehicle", default=None, help="parameter TOML (see `params --write`)")
+    _vehicle_options(sim)
     sim.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     sim.add_argument("--plot", default=None, help="write the time-series figure (PNG)")
     sim.add_argument("--save", default=None, help="write the full result (.npz)")
@@ -334,18 +507,18 @@ def _build_parser() -> argparse.ArgumentParser:
 
     act = sub.add_parser("actuator", help="hydraulic actuator limits and figures")
     act.add_argument("--report", action="store_true", help="print the actuator's limits")
-    act.add_argument("--vehicle", default=None,
-                     help="parameter TOML with [vehicle] and [actuator] tables")
+    _vehicle_options(act)
     act.add_argument("--figures", default=None,
                      help="write actuator_force_step.png and actuator_envelope.png here")
     act.set_defaults(func=_cmd_actuator)
 
     mar = sub.add_parser("margins", help="stability margins of a design; exit 1 if a bound "
                                           "is violated")
-    mar.add_argument("--controller", default="lqg", choices=design_names())
-    mar.add_argument("--speed", type=float, default=10.0, help="design speed [m/s]")
-    mar.add_argument("--road", default="iso-c", help="design road class (iso-a ... iso-h)")
-    mar.add_argument("--vehicle", default=None, help="parameter TOML")
+    mar.add_argument("--controller", default=None, choices=design_names(),
+                     help="default lqg (or the design file's)")
+    mar.add_argument("--speed", type=float, default=None, help="design speed [m/s]; default 10")
+    mar.add_argument("--road", default=None, help="design road: " + _ROAD_HELP)
+    _vehicle_options(mar)
     mar.add_argument("--min-gain-margin-db", type=float, default=6.0)
     mar.add_argument("--min-phase-margin-deg", type=float, default=45.0)
     mar.add_argument("--min-delay-margin-ms", type=float, default=5.0)
@@ -356,14 +529,16 @@ def _build_parser() -> argparse.ArgumentParser:
 
     tun = sub.add_parser("tune", help="H2 state feedback by LMI (cvxpy), inverse LQR weights, "
                                       "Pareto front")
-    tun.add_argument("--road", default="iso-c", help="ISO 8608 class (iso-a ... iso-h)")
-    tun.add_argument("--speed", type=float, default=10.0, help="vehicle speed [m/s]")
-    tun.add_argument("--vehicle", default=None, help="parameter TOML")
+    tun.add_argument("--road", default=None, help="design road: " + _ROAD_HELP)
+    tun.add_argument("--speed", type=float, default=None,
+                     help="vehicle speed [m/s]; default 10")
+    _vehicle_options(tun)
     tun.add_argument("--max-deflection-rms", type=float, default=None,
-                     help="[m]; default 110 mm / 3")
+                     help="[m]; default travel limit / 3")
     tun.add_argument("--max-tire-load-rms", type=float, default=None,
                      help="[N]; default static wheel load / 3")
-    tun.add_argument("--max-force-rms", type=float, default=None, help="[N]; default 86 kN / 3")
+    tun.add_argument("--max-force-rms", type=float, default=None,
+                     help="[N]; default the actuator's authority / 3")
     tun.add_argument("--pareto", type=int, default=0,
                      help="number of points of the comfort / grip front to write")
     tun.add_argument("--out", default="results/tuning", help="folder for pareto.csv/png")
@@ -371,20 +546,22 @@ def _build_parser() -> argparse.ArgumentParser:
 
     bnd = sub.add_parser("bound", help="full-preview optimal bound on a road record, and "
                                        "each design's distance from it")
-    bnd.add_argument("--road", default="iso-c", help="iso-a ... iso-h or bump")
+    bnd.add_argument("--road", default=None, help=_ROAD_HELP + "; default iso-c")
     bnd.add_argument("--road-file", default=None, help="CSV of distance [m], height [m]")
     bnd.add_argument("--speed", type=float, default=10.0, help="vehicle speed [m/s]")
     bnd.add_argument("--duration", type=float, default=10.0, help="record length [s]")
     bnd.add_argument("--seed", type=int, default=0, help="random road seed")
     bnd.add_argument("--road-dt", type=float, default=0.01, help="random road step [s]")
+    _vehicle_options(bnd)
     bnd.set_defaults(func=_cmd_bound)
 
     exp = sub.add_parser("export", help="write a controller step as self-contained C")
-    exp.add_argument("--controller", default="fpl", choices=design_names())
-    exp.add_argument("--speed", type=float, default=10.0, help="design speed [m/s]")
-    exp.add_argument("--road", default="iso-c", help="design road class (iso-a ... iso-h)")
-    exp.add_argument("--vehicle", default=None, help="parameter TOML")
-    exp.add_argument("--ideal-force", action="store_true",
+    exp.add_argument("--controller", default=None, choices=design_names(),
+                     help="default fpl (or the design file's)")
+    exp.add_argument("--speed", type=float, default=None, help="design speed [m/s]; default 10")
+    exp.add_argument("--road", default=None, help="design road: " + _ROAD_HELP)
+    _vehicle_options(exp)
+    exp.add_argument("--ideal-force", action="store_true", default=None,
                      help="the outer controller alone (force demand out), no force loop")
     exp.add_argument("--out", default="export", help="output folder")
     exp.add_argument("--build", action="store_true",
@@ -394,6 +571,7 @@ def _build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="run the paper's study and write results/")
     rep.add_argument("--out", default="results", help="output folder")
     rep.add_argument("--fast", action="store_true", help="short records (for CI smoke runs)")
+    _vehicle_options(rep)
     rep.set_defaults(func=_cmd_reproduce)
     return parser
 

@@ -28,6 +28,7 @@ __all__ = [
     "VehicleParams",
     "quantity",
     "describe",
+    "PARAMETER_TABLES",
     "load_toml",
     "write_toml",
 ]
@@ -206,14 +207,22 @@ class ParamsBase:
         return cls.from_dict(tables.get(cls.toml_table, {}))
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
+PARAMETER_TABLES = ("vehicle", "actuator", "impedance", "fuzzy_pid", "lqr_weights", "design")
+"""Tables a parameter or design file of the package may hold."""
+
+
+def load_toml(path: str | Path, *, tables: tuple[str, ...] = PARAMETER_TABLES) -> dict[str, Any]:
     """Read a parameter TOML file into ``{table: {key: value}}``.
 
     Parameters
     ----------
     path : str or Path
-        The file; its tables may be ``vehicle``, ``actuator``, ``impedance``
-        and ``fuzzy_pid``.
+        The file.
+    tables : tuple of str
+        The tables it may hold; any other is an error. Default
+        :data:`PARAMETER_TABLES`; a vehicle file passes ``("vehicle",
+        "actuator")``, so controller tables in it are refused rather than
+        ignored.
 
     Returns
     -------
@@ -235,12 +244,11 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path} is not valid TOML: {exc}") from None
-    known = {"vehicle", "actuator", "impedance", "fuzzy_pid"}
-    unknown = sorted(set(data) - known)
+    unknown = sorted(set(data) - set(tables))
     if unknown:
         raise ParameterError(
             f"{path}: unknown table(s) {', '.join(unknown)}; valid tables are: "
-            f"{', '.join(sorted(known))}"
+            f"{', '.join(sorted(tables))}"
         )
     return data
 

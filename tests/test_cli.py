@@ -83,13 +83,17 @@ def test_bad_input_one_line_exit_2(capsys, argv, fragment):
 
 def test_bad_files_one_line_exit_2(capsys, tmp_path):
     neg = tmp_path / "neg.toml"
-    neg.write_text("[vehicle]\nsprung_mass = -5.0\n")
+    assert run(capsys, "params", "--write", str(neg))[0] == 0
+    neg.write_text(neg.read_text().replace("sprung_mass = 5580.0", "sprung_mass = -5.0"))
+    partial = tmp_path / "partial.toml"
+    partial.write_text("[vehicle]\nsprung_mass = 300.0\n")  # not filled from the truck
     bad = tmp_path / "bad.toml"
     bad.write_text("[vehicle\n")
     csv = tmp_path / "road.csv"
     csv.write_text("distance,height\n0,0\n1,abc\n")
     for argv, fragment in [
         (["simulate", "--vehicle", str(neg)], "sprung_mass must be > 0 kg"),
+        (["simulate", "--vehicle", str(partial)], "missing key(s) unsprung_mass"),
         (["simulate", "--vehicle", str(bad)], "not valid TOML"),
         (["simulate", "--road-file", str(csv)], "road.csv"),
     ]:
@@ -180,3 +184,74 @@ def test_simulate_with_sensor_noise(capsys):
     assert noisy["rms_body_accel"] != clean["rms_body_accel"]
     code, _, err = run(capsys, *args, "--sensor-noise", "body_accel:0.5")
     assert code == 2 and "name=std" in err
+
+
+@pytest.mark.parametrize("command", ["tune", "margins", "export", "bound", "simulate"])
+def test_garbage_road_exits_2_with_one_line_everywhere(capsys, command):
+    code, out, err = run(capsys, command, "--road", "garbage")
+    assert code == 2, out
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "garbage" in lines[0] and "iso-a" in lines[0]
+    assert "bump" in lines[0]
+
+
+def test_iso_h_means_class_h_everywhere(capsys):
+    code, out, _ = run(capsys, "simulate", "--road", "ISO-H", "--duration", "2", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["settings"]["road"] == "iso-h" and data["settings"]["design_road_class"] == "H"
+    base = json.loads(run(capsys, "simulate", "--road", "iso-c", "--duration", "2",
+                          "--json")[1])
+    # class H has 4^5 times class C's roughness: 32 times the RMS on the linear passive car
+    assert data["rms_body_accel"] / base["rms_body_accel"] == pytest.approx(32.0, rel=1e-6)
+    code, out, _ = run(capsys, "margins", "--controller", "lqr", "--road", "ISO-D")
+    assert code == 0 and "designed for class D" in out
+    # on class H no LQR meets the paper's bounds on the truck: the design says so
+    code, _, err = run(capsys, "margins", "--controller", "lqr", "--road", "ISO-H")
+    assert code == 2 and "class H" in err and len(err.strip().splitlines()) == 1
+    code, out, _ = run(capsys, "margins", "--controller", "lqr", "--road", "bump")
+    assert code == 0 and "class C (the study's design road; the bump has no" in out
+
+
+def test_shipped_car_by_name(capsys):
+    code, out, _ = run(capsys, "simulate", "--vehicle", "car", "--controller", "lqr",
+                       "--ideal-force", "--road", "iso-c", "--speed", "15", "--duration",
+                       "2", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["settings"]["vehicle"] == "car (shipped example)"
+    assert any("sized for the vehicle" in n for n in data["settings"]["design_notes"])
+    code, out, _ = run(capsys, "actuator", "--report", "--vehicle", "car")
+    assert code == 0 and "sized for the vehicle" in out
+    code, _, err = run(capsys, "simulate", "--vehicle", "bus")
+    assert code == 2 and "truck, car" in err
+
+
+def test_design_file_on_the_command_line(capsys, tmp_path):
+    from suspension_ocp.studies.designs import build_design
+
+    path = build_design("lqg", ideal_force=True, speed=12.0).save(tmp_path / "lqg.toml")
+    code, out, _ = run(capsys, "margins", "--design", str(path))
+    assert code == 0 and out.startswith("lqg:") and "at 12 m/s" in out
+    code, out, _ = run(capsys, "simulate", "--design", str(path), "--duration", "2", "--json")
+    assert code == 0
+    settings = json.loads(out)["settings"]
+    assert settings["controller"] == "lqg" and settings["design_speed"] == 12.0
+    assert settings["speed"] == 12.0 and settings["ideal_force"] is True
+    for argv, fragment in [
+        (["margins", "--design", str(path), "--controller", "lqr"], "differs from the design"),
+        (["margins", "--design", str(path), "--speed", "20"], "fixes the design speed"),
+        (["simulate", "--design", str(path), "--vehicle", "car"], "not both"),
+    ]:
+        code, _, err = run(capsys, *argv)
+        assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1, argv
+
+
+def test_every_design_command_takes_vehicle_and_design():
+    from suspension_ocp.cli import _build_parser
+
+    parser = _build_parser()
+    for command in ("simulate", "margins", "tune", "bound", "export", "reproduce", "actuator"):
+        args = parser.parse_args([command, "--vehicle", "car"])
+        assert args.vehicle == "car"
+        assert parser.parse_args([command, "--design", "d.toml"]).design == "d.toml"

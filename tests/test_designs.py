@@ -3,8 +3,6 @@ the FPL composition, and the paper's must-shows on both roads."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -16,9 +14,9 @@ from suspension_ocp.studies.designs import build_design, design_names
 from suspension_ocp.synthesis.closed_loop import discrete_closed_loop
 
 ACTIVE = ("lqr", "lqg", "fpl")
-# Incremental force authority of the paper's cylinder about the static load (N),
-# the clip of every force demand (docs/paper-reading.md, hydraulic actuator).
-FORCE_AUTHORITY = 86e3
+# Incremental force authority of Table 4's cylinder about the static load (N), the clip
+# of every force demand: the smaller of A1 p_s - m_s g and A2 p_s + m_s g.
+FORCE_AUTHORITY = min(5.67e-3 * 2.5e7 - 5580 * 9.80665, 1.26e-3 * 2.5e7 + 5580 * 9.80665)
 
 
 @pytest.fixture(scope="module")
@@ -59,41 +57,33 @@ def test_margin_loops_are_stable(designs):
         assert m.closed_loop_stable, name
 
 
-def _fpl_blocks(vehicle, period):
-    """The FPL's three blocks built on their own, as the design documents them
-    (studies/designs.py): the tuned LQR with a Kalman filter for the class C road
-    at 10 m/s, the default impedance, the fuzzy PID with q = K0 / 12 and its
-    integral leaking at the washout corner."""
-    from suspension_ocp.control.fuzzy_pid import FuzzyPIDGains, fuzzy_pid
-    from suspension_ocp.control.impedance import ImpedanceParams, impedance
+def _fpl_blocks(spec, period):
+    """The FPL's three blocks built on their own from the design's recorded choices
+    (``Design.spec``): the LQR of its weights with a Kalman filter for its road, its
+    impedance, its fuzzy PID; the washout corner is returned for the test to apply."""
+    from suspension_ocp.control.fuzzy_pid import fuzzy_pid
+    from suspension_ocp.control.impedance import impedance
     from suspension_ocp.control.state_feedback import lqg
     from suspension_ocp.models.quarter_car import quarter_car
-    from suspension_ocp.studies.designs import FPL_POSITION_GAINS, FPL_WASHOUT_HZ, tuned_lqr
     from suspension_ocp.synthesis.kalman import discrete_kalman, road_velocity_intensity
+    from suspension_ocp.synthesis.lqr import paper_lqr
 
-    plant = quarter_car(vehicle)
+    plant = quarter_car(spec.vehicle)
     kf = discrete_kalman(plant.linearize(), period=period,
-                         process_noise=road_velocity_intensity("C", 10.0))
-    k0 = FPL_POSITION_GAINS
-    gains = dataclasses.replace(
-        FuzzyPIDGains.default(), **k0,
-        proportional_correction=k0["proportional_gain"] / 12,
-        integral_correction=k0["integral_gain"] / 12,
-        derivative_correction=k0["derivative_gain"] / 12,
-        integral_leak_frequency=FPL_WASHOUT_HZ,
-    )
-    return plant, FPL_WASHOUT_HZ, {
-        "impedance": impedance(plant, ImpedanceParams.default(), period=period),
-        "position": fuzzy_pid(plant, gains, period=period),
-        "lqg": lqg(plant, lqr_result=tuned_lqr(vehicle), kalman_result=kf, period=period,
-                   force_limit=FORCE_AUTHORITY),
+                         process_noise=road_velocity_intensity(spec.road_class, spec.speed))
+    return plant, spec.washout_frequency, {
+        "impedance": impedance(plant, spec.impedance, period=period),
+        "position": fuzzy_pid(plant, spec.position_gains, period=period),
+        "lqg": lqg(plant, lqr_result=paper_lqr(plant.linearize(), **spec.weights),
+                   kalman_result=kf, period=period, force_limit=FORCE_AUTHORITY),
     }
 
 
-def test_fpl_demand_is_the_clipped_sum_of_its_blocks_evaluated_alone(vehicle):
-    fpl = build_design("fpl", ideal_force=True).margin_controller  # the FPL block itself
+def test_fpl_demand_is_the_clipped_sum_of_its_blocks_evaluated_alone():
+    design = build_design("fpl", ideal_force=True)
+    fpl = design.margin_controller  # the FPL block itself
     period = fpl.period
-    plant, washout_hz, blocks = _fpl_blocks(vehicle, period)
+    plant, washout_hz, blocks = _fpl_blocks(design.spec, period)
     assert fpl.measurement_names == plant.output_names
     # where each block's state sits in the FPL's state, by the names' prefixes
     names = list(fpl.state_names)
@@ -216,12 +206,12 @@ def test_lqg_margins_are_computed_and_depend_on_the_filter_input(plant, vehicle)
     """With the measured actuator force as the filter's input (the plant input after the
     loop break: the Doyle-Stein recovery condition) the LQG keeps the LQR's margins; the
     textbook LQG, fed its own command, loses margin, more so with noisier sensors."""
-    from suspension_ocp.studies.designs import tuned_lqr
     from suspension_ocp.synthesis.kalman import discrete_kalman, road_velocity_intensity
+    from suspension_ocp.synthesis.lqr import paper_lqr
     from suspension_ocp.synthesis.margins import loop_margins
 
     sys = plant.linearize()
-    K = tuned_lqr(vehicle).K
+    K = paper_lqr(sys, **build_design("lqr", ideal_force=True).spec.weights).K
     lqr_m = loop_margins(sys, build_design("lqr", ideal_force=True).margin_controller.linearize())
     ours = loop_margins(sys, build_design("lqg", ideal_force=True).margin_controller.linearize())
     # Recovery: the same margins to 1 % (the filter only adds estimation error).

@@ -34,8 +34,10 @@ def test_face_reexports_every_public_name_of_its_submodules():
     for name, sub in homes.items():
         obj = getattr(face, name)
         assert obj is getattr(_submodule(sub), name)
-        # Defined where it is exported from, not imported there from elsewhere.
-        assert obj.__module__ == f"suspension_ocp.models.hydraulic.{sub}", name
+        # Defined where it is exported from, not imported there from elsewhere
+        # (constants carry no __module__; the identity above covers them).
+        if hasattr(obj, "__module__"):
+            assert obj.__module__ == f"suspension_ocp.models.hydraulic.{sub}", name
 
 
 def test_package_code_does_not_import_through_the_face():

@@ -106,3 +106,83 @@ def test_sizing_rejects_bad_input(act):
         bump_deflection_velocity(bump_height=-0.1)
     with pytest.raises(ParameterError, match="velocity and pressure_drop must be > 0"):
         size_port_area_gradient(act, velocity=1.0, pressure_drop=0.0)
+
+
+# ------------------------------------------------------------ size_actuator
+
+CAR = dict(sprung_mass=400.0, unsprung_mass=40.0, suspension_stiffness=20e3,
+           suspension_damping=1500.0, tire_stiffness=200e3, tire_damping=0.0,
+           travel_limit=0.1)
+G = 9.80665  # m/s^2, standard gravity (ISO 80000-3)
+
+
+def test_sizing_reproduces_table4_where_its_rules_apply(veh):
+    """Table 4's cylinder follows the two rules (static load at the envelope's middle, the
+    authority a stated multiple of it): sized for the paper's truck with Table 4's
+    authority ratio (A1 + A2)/(A1 - A2) and pressure, the areas come within 0.7 % of
+    Table 4's (its middle is 55.1 kN against the 54.7 kN weight) and n = A2/A1 exactly."""
+    from suspension_ocp.models.hydraulic.sizing import size_actuator
+
+    sized = size_actuator(veh)
+    a = sized.actuator
+    assert sized.authority_ratio == pytest.approx((5.67e-3 + 1.26e-3) / (5.67e-3 - 1.26e-3))
+    assert a.area_ratio == pytest.approx(1.26e-3 / 5.67e-3, rel=1e-12)
+    for got, table4 in ((a.piston_area, 5.67e-3), (a.annulus_area, 1.26e-3)):
+        assert got == pytest.approx(table4, rel=0.008)
+        assert got < table4  # the truck is 0.7 % lighter than the middle of Table 4's
+    assert (a.supply_pressure, a.return_pressure) == (2.5e7, 0.0)
+    # the stroke and the valve of Table 4's defaults follow too
+    assert a.stroke == pytest.approx(0.25, rel=1e-12)  # 2 x (110 mm + 15 mm)
+    assert a.port_area_gradient == pytest.approx(0.0845 * a.piston_area / 5.67e-3, rel=2e-3)
+
+
+def test_sized_car_actuator_has_its_load_at_the_middle_and_the_stated_authority(veh):
+    from suspension_ocp.models.hydraulic.sizing import check_actuator, size_actuator
+
+    car = dataclasses.replace(veh, **CAR)
+    sized = size_actuator(car, authority_ratio=2.0, supply_pressure=2.0e7)
+    a = sized.actuator
+    f0 = 400.0 * G
+    push, pull = a.piston_area * 2.0e7, a.annulus_area * 2.0e7  # p_o = 0
+    assert 0.5 * (push - pull) == pytest.approx(f0, rel=1e-12)  # middle of [-pull, push]
+    assert 0.5 * (push + pull) == pytest.approx(2.0 * f0, rel=1e-12)  # the authority
+    # the valve passes A1 times the passive car's peak deflection velocity on the
+    # study's bump at full spool and half the supply pressure, by the orifice law (11)
+    v = _lsim_peak_deflection_velocity(400.0, 40.0, 20e3, 1500.0, 200e3, 0.0, speed=10.0,
+                                       height=0.11, length=0.6)
+    q = 0.7 * a.port_area_gradient * a.spool_travel * math.sqrt(2 * 1.0e7 / 860.0)
+    assert q == pytest.approx(a.piston_area * v, rel=1e-4)
+    assert a.stroke == pytest.approx(2 * (0.1 + 0.015), rel=1e-12)
+    # at the middle of the envelope the null bridge (p1 + p2 = p_s) and the force balance
+    # A1 p1 - A2 p2 = F0 = (A1 - A2) p_s / 2 meet at p1 = p2 = p_s / 2: every land sees the
+    # p_s/2 drop the valve was sized at (leakage moves it by ~1e-9 relative)
+    op = operating_point(car, a)
+    assert op.chamber_pressure_1 == pytest.approx(1.0e7, rel=1e-6)
+    assert op.chamber_pressure_2 == pytest.approx(1.0e7, rel=1e-6)
+    assert check_actuator(car, a) == ()
+    assert any("A1 =" in n for n in sized.notes) and any("stroke" in n for n in sized.notes)
+
+
+def test_check_actuator_flags_the_truck_cylinder_on_a_car_and_refuses_a_weak_one(veh):
+    from suspension_ocp.models.hydraulic.sizing import check_actuator
+
+    car = dataclasses.replace(veh, **CAR)
+    problems = check_actuator(car, ActuatorParams.paper())
+    # 141.75 kN push about a 3.92 kN load: 35 times the static load, load at 20 % of range
+    assert any("push authority" in p and "35.1 x" in p for p in problems)
+    assert any("20 % of the actuator's envelope" in p for p in problems)
+    assert all("size_actuator(vehicle)" in p for p in problems)
+    with pytest.raises(ParameterError, match="cannot carry the vehicle"):
+        check_actuator(dataclasses.replace(veh, sprung_mass=2e4), ActuatorParams.paper())
+    with pytest.raises(ParameterError, match="stroke 0.25 m is shorter than the travel"):
+        check_actuator(dataclasses.replace(veh, travel_limit=0.2), ActuatorParams.paper())
+    assert check_actuator(veh, ActuatorParams.paper()) == ()  # Table 4 fits its truck
+
+
+def test_size_actuator_rejects_an_authority_that_leaves_no_rod(veh):
+    from suspension_ocp.models.hydraulic.sizing import size_actuator
+
+    with pytest.raises(ParameterError, match="authority_ratio must be > 1"):
+        size_actuator(veh, authority_ratio=1.0)
+    with pytest.raises(ParameterError, match="return_pressure must be < supply_pressure"):
+        size_actuator(veh, supply_pressure=1e6, return_pressure=2e6)

@@ -126,12 +126,39 @@ def test_select_impedance_follows_the_rules():
 
 def test_select_impedance_rejects_out_of_rule_choices():
     base = {"body_mode_hz": 2.5, "peak_dynamic_load": 1e4, "max_correction": 0.05}
-    with pytest.raises(ParameterError, match="damping_ratio must be >= 0.7"):
-        select_impedance(**base, damping_ratio=0.5)
     with pytest.raises(ParameterError, match=r"frequency_ratio .* \(0, 0.5\]"):
         select_impedance(**base, frequency_ratio=0.8)
     with pytest.raises(ParameterError, match="max_correction"):
         select_impedance(body_mode_hz=2.5, peak_dynamic_load=1e4, max_correction=-0.1)
+    with pytest.raises(ParameterError, match="band_hz"):
+        select_impedance(**base, band_hz=(5.0, 1.0))
+
+
+@pytest.mark.parametrize("band", [(1.0, 12.0), (2.5, 21.0), (0.3, 3.0)])
+def test_select_impedance_maximises_h_over_the_band(band):
+    """(37)-(38): no (m_d, c_d) with the same k_d and no pole slower than omega_min has a
+    larger smallest |H(j omega)| over the band. Reference: |m (j w)^2 + c j w + k| / w^2
+    evaluated here on a dense grid of natural frequencies and damping ratios."""
+    f_b, load, z_max, ratio = 1.1, 4.3e3, 0.05, 0.2
+    p, _ = select_impedance(body_mode_hz=f_b, peak_dynamic_load=load, max_correction=z_max,
+                            frequency_ratio=ratio, band_hz=band)
+    w = 2 * math.pi * np.geomspace(band[0], band[1], 200)
+    k, w_min = load / z_max, ratio * 2 * math.pi * f_b
+
+    def h_min(m, c):
+        return np.min(np.abs(m * (1j * w) ** 2 + c * 1j * w + k) / w**2)
+
+    best = h_min(p.m_d, p.c_d)
+    wn, zeta = np.meshgrid(w_min * np.geomspace(1.0, 10.0, 120), np.geomspace(0.05, 5.0, 120))
+    slowest = np.where(zeta > 1, wn * (zeta - np.sqrt(np.maximum(zeta**2 - 1, 0))), wn)
+    feasible = slowest >= w_min * (1 - 1e-12)
+    m, c = k / wn**2, 2 * zeta * np.sqrt(k * (k / wn**2))
+    others = [h_min(mi, ci) for mi, ci, ok in zip(m.ravel(), c.ravel(), feasible.ravel()) if ok]
+    assert len(others) > 1000
+    assert best >= max(others) * (1 - 1e-12)
+    # and the maximiser is the closed form: both poles at omega_min
+    assert p.natural_frequency == pytest.approx(w_min, rel=1e-12)
+    assert p.damping_ratio == pytest.approx(1.0, rel=1e-12)
 
 
 def test_params_validation():

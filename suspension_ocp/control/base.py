@@ -289,6 +289,29 @@ class Controller:
         )
 
 
+    def to_control(self, y_op: Any = None, r_op: Any = None) -> Any:
+        """The controller linearised at its operating point, as a python-control system.
+
+        :meth:`linearize` then :meth:`LinearSystem.to_control
+        <suspension_ocp.models.linear.LinearSystem.to_control>`: a discrete
+        ``StateSpace`` (``dt`` = the period) with inputs the measurements, then
+        the references, and outputs the commands, named by their labels
+        without units.
+
+        Parameters
+        ----------
+        y_op : array_like, optional
+            Measurements of the operating point; default :attr:`y_op`.
+        r_op : array_like, optional
+            Reference of the operating point; default zero.
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        return self.linearize(y_op, r_op).to_control()
+
+
 def check_period(period: float) -> float:
     """Validate a sampling period in seconds.
 

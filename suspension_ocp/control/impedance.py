@@ -264,28 +264,39 @@ def select_impedance(
     peak_dynamic_load: float,
     max_correction: float,
     frequency_ratio: float = 0.2,
-    damping_ratio: float = 1.0,
+    band_hz: tuple[float, float] | None = None,
 ) -> tuple[ImpedanceParams, str]:
-    """Pick ``m_d``, ``c_d``, ``k_d`` by the rules of section 3.2(1).
+    """Pick ``m_d``, ``c_d``, ``k_d`` by the rule of section 3.2(1), (37)-(38).
 
-    The rules and how each is made concrete:
+    The paper asks for the largest ``|H(j omega)|`` of (38), the dynamic load
+    per unit of desired body acceleration: the larger it is, the less body
+    motion a given load asks for. ``|H|^2 = (m_d - k_d / omega^2)^2 + (c_d /
+    omega)^2`` grows without bound with ``m_d`` and ``c_d``, so the rule is made
+    concrete by two constraints, and under them it has one solution:
 
     1. ``k_d`` "minimised within the allowable range of system design": the
        static correction for a load ``F`` is ``F / k_d``, so the smallest
        admissible stiffness keeps the correction for the largest expected load
        within the allowed range: ``k_d = peak_dynamic_load / max_correction``.
-    2. ``omega_n = sqrt(k_d / m_d)`` well below the body mode, so that the
-       correction does not couple with the sprung/unsprung resonances:
-       ``omega_n = frequency_ratio * 2 pi body_mode_hz``, hence
-       ``m_d = k_d / omega_n^2``. At the body mode the filter passes
-       ``~frequency_ratio^2`` of its DC gain.
-    3. ``c_d`` "maximised" for a well-damped transient:
-       ``c_d = 2 zeta sqrt(k_d m_d)`` with ``zeta = damping_ratio >= 0.7``.
-       For ``zeta >= 1/sqrt(2)`` the magnitude of ``1/(m_d s^2 + c_d s + k_d)``
-       has no resonant peak (it never exceeds ``1/k_d``), and for ``zeta >= 1``
-       the step response does not overshoot, so rule 1's bound holds in
-       transients too. The default ``zeta = 1`` (critical damping) is the
-       fastest response without overshoot.
+    2. The filter's slowest pole no slower than ``omega_min = frequency_ratio *
+       2 pi body_mode_hz``: the correction must follow a load within a few body
+       periods (and stay within what the washed-out position loop sees).
+    3. Maximise ``|H(j omega)|`` over the band of interest under 1 and 2. With
+       ``k_d`` fixed, write ``m_d s^2 + c_d s + k_d = m_d (s + p_1)(s + p_2)``,
+       so ``m_d = k_d / (p_1 p_2)`` and ``|H(j omega)| = k_d |j omega + p_1|
+       |j omega + p_2| / (p_1 p_2 omega^2)``. For real poles
+       ``|j omega + p| / p = sqrt(1 + omega^2 / p^2)`` falls as ``p`` grows, so
+       both poles sit at the bound, ``p_1 = p_2 = omega_min``; complex poles of
+       modulus ``omega_n >= omega_min`` give ``|H|^2 = (k_d / omega_n^2)^2
+       ((1 - r)^2 + 4 zeta^2 r)``, ``r = omega_n^2 / omega^2``, largest at
+       ``zeta = 1`` and then ``k_d (1 / omega_n^2 + 1 / omega^2)``, largest at
+       ``omega_n = omega_min``. Hence, at every frequency of any band::
+
+           omega_n = omega_min,  zeta = 1:  m_d = k_d / omega_min^2,  c_d = 2 k_d / omega_min
+
+       Critical damping also means no resonant peak of ``Z_sd / F_dl`` (it never
+       exceeds ``1 / k_d``) and no overshoot, so rule 1's bound holds in
+       transients too.
 
     Parameters
     ----------
@@ -298,15 +309,19 @@ def select_impedance(
     max_correction : float
         Largest allowed ``|z_sd|`` (m), ``> 0``; a fraction of the travel limit.
     frequency_ratio : float
-        ``omega_n / omega_body`` in ``(0, 0.5]``.
-    damping_ratio : float
-        ``zeta >= 0.7``.
+        ``omega_min / omega_body`` in ``(0, 0.5]``: the slowest pole allowed, well
+        below the body mode so the correction does not couple with it.
+    band_hz : tuple of float, optional
+        ``(f_lo, f_hi)`` (Hz), the band of interest (e.g. body mode to wheel
+        mode); the choice maximises ``|H|`` at every frequency, so the band only
+        enters the reasoning (the smallest ``|H|`` over it). Default one decade
+        above the body mode.
 
     Returns
     -------
     params : ImpedanceParams
     reasoning : str
-        The three choices with their numbers.
+        The choices with their numbers.
     """
     f_b = _positive("body_mode_hz (Hz)", body_mode_hz)
     load = _positive("peak_dynamic_load (N)", peak_dynamic_load)
@@ -314,27 +329,28 @@ def select_impedance(
     ratio = _positive("frequency_ratio", frequency_ratio)
     if ratio > 0.5:
         raise ParameterError(
-            f"frequency_ratio = omega_n / omega_body must be in (0, 0.5] so that omega_n "
-            f"is well below the body mode; got {frequency_ratio!r}"
+            f"frequency_ratio = omega_min / omega_body must be in (0, 0.5] so that the "
+            f"filter stays well below the body mode; got {frequency_ratio!r}"
         )
-    zeta = _positive("damping_ratio", damping_ratio)
-    if zeta < 0.7:
-        raise ParameterError(
-            f"damping_ratio must be >= 0.7 for a well-damped transient (rule for c_d in "
-            f"3.2(1)); got {damping_ratio!r}; build ImpedanceParams directly for others"
-        )
+    band = (f_b, 10.0 * f_b) if band_hz is None else tuple(band_hz)
+    if len(band) != 2 or not (0 < _positive("band_hz[0] (Hz)", band[0])
+                              < _positive("band_hz[1] (Hz)", band[1])):
+        raise ParameterError(f"band_hz must be (f_lo, f_hi) with 0 < f_lo < f_hi Hz; got "
+                             f"{band_hz!r}")
     k_d = load / z_max
     omega_n = ratio * 2.0 * math.pi * f_b
     m_d = k_d / omega_n**2
-    c_d = 2.0 * zeta * math.sqrt(k_d * m_d)
+    c_d = 2.0 * k_d / omega_n
     params = ImpedanceParams(target_mass=m_d, target_damping=c_d, target_stiffness=k_d)
+    omega = 2.0 * math.pi * np.geomspace(band[0], band[1], 64)
+    h_min = float(np.min(impedance_magnitude(omega, params)))
     reasoning = (
         f"k_d = peak load / max correction = {load:.4g} N / {z_max:.4g} m = {k_d:.4g} N/m "
         "(smallest stiffness keeping the static correction within range); "
-        f"omega_n = {ratio:g} x body mode {f_b:.4g} Hz = {omega_n:.4g} rad/s "
-        f"({omega_n / (2 * math.pi):.4g} Hz), so m_d = k_d / omega_n^2 = {m_d:.4g} kg; "
-        f"c_d = 2 zeta sqrt(k_d m_d) = {c_d:.4g} N s/m with zeta = {zeta:g} "
-        "(no resonant peak, no overshoot for zeta >= 1)."
+        f"|H(j omega)| of (38) largest at every frequency with both poles at the slowest "
+        f"allowed, omega_min = {ratio:g} x body mode {f_b:.4g} Hz = {omega_n:.4g} rad/s: "
+        f"m_d = k_d / omega_min^2 = {m_d:.4g} kg, c_d = 2 k_d / omega_min = {c_d:.4g} N s/m "
+        f"(zeta = 1); smallest |H| over {band[0]:.3g} .. {band[1]:.3g} Hz: {h_min:.4g} kg."
     )
     return params, reasoning
 

@@ -35,6 +35,11 @@ DISCRETIZATION_METHODS = ("zoh",)
 """Methods of :meth:`LinearSystem.discretize`: ``"zoh"``, inputs held over the period."""
 
 
+def _control_names(labels: Sequence[str]) -> list[str]:
+    """Labels without units, ``.`` (python-control's subsystem separator) as ``_``."""
+    return [n.replace(".", "_") for n in plain_labels(labels)]
+
+
 def _as_matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
     arr = np.array(value, dtype=float)
     if arr.size == 0:
@@ -222,7 +227,12 @@ class LinearSystem:
         )
 
     def to_control(self) -> Any:
-        """python-control ``StateSpace`` with inputs ``[u, w]`` and named signals."""
+        """python-control ``StateSpace`` with inputs ``[u, w]`` and named signals.
+
+        Signals are named by their labels without units; python-control reserves
+        ``.`` for subsystems, so a ``.`` in a label (``command.actuator_force``,
+        ``controller.x0``) becomes ``_``.
+        """
         try:
             import control
         except ImportError as exc:  # pragma: no cover - depends on the environment
@@ -235,9 +245,9 @@ class LinearSystem:
             self.C,
             np.hstack([self.D, self.F]),
             *(() if self.period is None else (self.period,)),
-            states=list(plain_labels(self.state_names)),
-            inputs=list(plain_labels(self.input_names + self.disturbance_names)),
-            outputs=list(plain_labels(self.output_names)),
+            states=_control_names(self.state_names),
+            inputs=_control_names(self.input_names + self.disturbance_names),
+            outputs=_control_names(self.output_names),
         )
 
     @classmethod

@@ -49,6 +49,8 @@ __all__ = [
     "flat_road",
     "measured_road",
     "road_from_name",
+    "parse_road_name",
+    "design_road_class",
 ]
 
 ROAD_NAMES: tuple[str, ...] = tuple(f"iso-{c.lower()}" for c in ISO8608_CLASSES) + (
@@ -59,6 +61,66 @@ ROAD_NAMES: tuple[str, ...] = tuple(f"iso-{c.lower()}" for c in ISO8608_CLASSES)
 
 
 # ----------------------------------------------------------------------------- by name
+def parse_road_name(name: str, *, allow_file: bool = False) -> str:
+    """The canonical form of a road name: ``"iso-a"`` .. ``"iso-h"``, ``"bump"`` (or a file).
+
+    The names are case-insensitive (``"ISO-H"`` is ``"iso-h"``, class H) and
+    surrounding spaces are ignored; anything else is an error, never a default.
+
+    Parameters
+    ----------
+    name : str
+        The name, e.g. the CLI's ``--road``.
+    allow_file : bool
+        Also accept ``"file"`` and ``"file:<path>"`` (a measured road; the path
+        keeps its case).
+
+    Returns
+    -------
+    str
+        ``"iso-<letter>"`` in lower case, ``"bump"``, ``"file"`` or ``"file:<path>"``.
+
+    Raises
+    ------
+    RoadError
+        For any other name; the message lists the valid ones.
+    """
+    valid = [f"iso-{c.lower()}" for c in ISO8608_CLASSES] + ["bump"]
+    if allow_file:
+        valid += ["file", "file:<path>"]
+    text = f"road must be one of {', '.join(valid)} (case-insensitive); got {name!r}"
+    if not isinstance(name, str):
+        raise RoadError(text)
+    key = name.strip()
+    low = key.lower()
+    if allow_file and low.startswith("file:"):
+        return "file:" + key[5:]
+    if low in valid[:len(ISO8608_CLASSES) + 1] or (allow_file and low == "file"):
+        return low
+    raise RoadError(text)
+
+
+def design_road_class(name: str) -> str:
+    """The ISO 8608 class a design is tuned for when it runs on the road ``name``.
+
+    ``"iso-x"`` gives class ``X``; a road with no roughness class (``"bump"``, a
+    measured file) gives ``"C"``, the paper's design road, and callers that
+    report settings say so.
+
+    Parameters
+    ----------
+    name : str
+        A road name (:func:`parse_road_name`, files allowed).
+
+    Returns
+    -------
+    str
+        ``"A"`` .. ``"H"``.
+    """
+    key = parse_road_name(name, allow_file=True)
+    return key[4:].upper() if key.startswith("iso-") else "C"
+
+
 def road_from_name(
     name: str,
     *,

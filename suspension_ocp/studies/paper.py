@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import METRIC_UNITS, decline_ratio
+from ..models.hydraulic.params import ActuatorParams
+from ..params import VehicleParams
 from ..plotting import (
     plot_road,
     plot_speed_sweep,
@@ -28,10 +30,12 @@ from ..progress import Progress
 from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
 from ..version import __version__
+from .design_file import DesignSpec
+from .design_rules import force_limit
 from .designs import DESIGNS, build_design
 
 __all__ = ["StudySettings", "PAPER_TABLE5", "LABELS", "run_paper_study", "run_paper_case",
-           "design_scores"]
+           "design_scores", "study_design"]
 
 INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
 """The three indicators of Table 5."""
@@ -90,12 +94,60 @@ class StudySettings:
     controllers: tuple[str, ...] = ("passive", "lqr", "fpl")
 
 
+def study_design(name: str, *, vehicle: Any = None, actuator: Any = None,
+                 design: DesignSpec | None = None, speed: float = 10.0, road_class: str = "C",
+                 ideal_force: bool = False, tire: str = "linear") -> Any:
+    """One design of a study: for ``vehicle`` and ``actuator``, or a design file's.
+
+    With ``design`` (a :class:`~suspension_ocp.studies.design_file.DesignSpec`)
+    its vehicle and actuator serve every design, and the design it names keeps
+    its own choices (weights, impedance, gains, washout, force-loop gain) at the
+    study's speed, tire and actuator model.
+
+    Parameters
+    ----------
+    name : str
+        Design name.
+    vehicle, actuator : optional
+        VehicleParams and ActuatorParams (default the paper's); not with ``design``.
+    design : DesignSpec, optional
+        A design file's contents.
+    speed : float
+        Design speed (m/s).
+    road_class : str
+        Design road class.
+    ideal_force : bool
+        Ideal force actuator.
+    tire : str
+        Tire model.
+
+    Returns
+    -------
+    Design
+    """
+    kw: dict[str, Any] = dict(speed=speed, road_class=road_class, ideal_force=ideal_force,
+                              tire=tire, vehicle=vehicle, actuator=actuator)
+    if design is not None:
+        kw.update(vehicle=design.vehicle, actuator=design.actuator)
+        if design.name == name:
+            kw.update(weights=design.weights, impedance=design.impedance,
+                      position_gains=design.position_gains,
+                      washout_frequency=design.washout_frequency)
+            if not ideal_force:
+                kw["force_loop_gain"] = design.force_loop_gain
+    if name == "passive":
+        kw["actuator"] = None
+    return build_design(name, **kw)
+
+
 def design_scores(road: Any, *, names: Iterable[str] = ("passive", "lqr", "lqg", "fpl"),
-                  duration: float | None = None) -> tuple[Any, dict[str, float]]:
+                  duration: float | None = None, vehicle: Any = None, actuator: Any = None,
+                  design: DesignSpec | None = None) -> tuple[Any, dict[str, float]]:
     """The optimal bound on ``road`` and each design's score on the same objective.
 
     Designs run on the ideal-force car at 1 ms, the bound's actuator and period,
     so no design can score below the bound (:mod:`~suspension_ocp.synthesis.bound`).
+    The bound's force limit is the designs' (the actuator's incremental authority).
 
     Parameters
     ----------
@@ -105,6 +157,10 @@ def design_scores(road: Any, *, names: Iterable[str] = ("passive", "lqr", "lqg",
         Designs to score (:func:`~suspension_ocp.studies.designs.design_names`).
     duration : float, optional
         Length of the record used (s); default the whole road.
+    vehicle, actuator : optional
+        VehicleParams and ActuatorParams (default the paper's, or sized for the vehicle).
+    design : DesignSpec, optional
+        A design file's contents (:func:`study_design`).
 
     Returns
     -------
@@ -115,17 +171,27 @@ def design_scores(road: Any, *, names: Iterable[str] = ("passive", "lqr", "lqg",
     from ..models.quarter_car import quarter_car
     from ..synthesis.bound import BOUND_SIGNALS, bound_objective, optimal_bound
 
-    bound = optimal_bound(quarter_car().linearize(), road, period=1e-3, duration=duration)
+    designs = {name: study_design(name, vehicle=vehicle, actuator=actuator, design=design,
+                                  ideal_force=True) for name in names}
+    ref = next((d for d in designs.values() if d.spec.actuator is not None), None)
+    if ref is None:  # only passive: the limit of the default actuator of this vehicle
+        ref = study_design("lqr", vehicle=vehicle, actuator=actuator, design=design,
+                           ideal_force=True)
+    veh = ref.spec.vehicle
+    limit = force_limit(veh, ref.spec.actuator)
+    bound = optimal_bound(quarter_car(veh).linearize(), road, period=1e-3, duration=duration,
+                          vehicle=veh, force_limit=limit)
     scores = {}
-    for name in names:
-        d = build_design(name, ideal_force=True)
+    for name, d in designs.items():
         res = simulate(d.plant, d.controller, road, dt=d.dt, duration=bound.time[-1] + 1e-3)
         scores[name] = bound_objective(
             {k: res.signal(k)[:bound.time.size] for k in BOUND_SIGNALS}, bound.normalisers)
     return bound, scores
 
 
-def run_paper_case(name: str, road_name: str, *, speed: float, settings: StudySettings) -> Any:
+def run_paper_case(name: str, road_name: str, *, speed: float, settings: StudySettings,
+                   vehicle: Any = None, actuator: Any = None,
+                   design: DesignSpec | None = None) -> Any:
     """Simulate one design of the study on one of its roads.
 
     Parameters
@@ -138,6 +204,10 @@ def run_paper_case(name: str, road_name: str, *, speed: float, settings: StudySe
         Vehicle speed (m/s).
     settings : StudySettings
         Duration, seed, road class and step, bump onset.
+    vehicle, actuator : optional
+        VehicleParams and ActuatorParams (default the paper's).
+    design : DesignSpec, optional
+        A design file's contents (:func:`study_design`).
 
     Returns
     -------
@@ -145,7 +215,8 @@ def run_paper_case(name: str, road_name: str, *, speed: float, settings: StudySe
     road : RoadProfile
     result : SimulationResult
     """
-    design = build_design(name, speed=speed, road_class=settings.road_class)
+    design = study_design(name, vehicle=vehicle, actuator=actuator, design=design, speed=speed,
+                          road_class=settings.road_class)
     if road_name == "bump":
         road = bump_road(speed=speed, onset=settings.bump_onset, duration=settings.duration,
                          dt=design.dt)
@@ -166,6 +237,9 @@ def run_paper_study(
     settings: StudySettings | None = None,
     fast: bool = False,
     progress: bool = True,
+    vehicle: Any = None,
+    actuator: Any = None,
+    design: DesignSpec | None = None,
 ) -> dict[str, Any]:
     """Run the study and write its files to ``out_dir``.
 
@@ -178,6 +252,12 @@ def run_paper_study(
         Shorter records (2 s) for smoke tests; the files say so.
     progress : bool
         Print one line per simulation to stderr.
+    vehicle, actuator : optional
+        VehicleParams and ActuatorParams of the study (default the paper's; the
+        paper's Table 5 values are printed beside the model's either way).
+    design : DesignSpec, optional
+        A design file's contents: its vehicle and actuator, and its design's
+        choices (:func:`study_design`).
 
     Returns
     -------
@@ -190,6 +270,7 @@ def run_paper_study(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = _available(settings.controllers)
+    source = dict(vehicle=vehicle, actuator=actuator, design=design)
     started = time.perf_counter()
     say = Progress("study", enabled=progress)
 
@@ -200,7 +281,7 @@ def run_paper_study(
         for name in names:
             say.note(f"{LABELS.get(name, name)} on {road_name} at {settings.speed:g} m/s ...")
             _, road, result = run_paper_case(name, road_name, speed=settings.speed,
-                                             settings=settings)
+                                             settings=settings, **source)
             roads[road_name] = road
             runs[road_name][name] = result
             table[road_name][name] = dict(result.metrics)
@@ -209,31 +290,41 @@ def run_paper_study(
     for kmh in settings.sweep_speeds_kmh:
         for name in names:
             say.note(f"{LABELS.get(name, name)} on iso-c at {kmh:g} km/h ...")
-            _, _, result = run_paper_case(name, "iso-c", speed=kmh / 3.6, settings=settings)
+            _, _, result = run_paper_case(name, "iso-c", speed=kmh / 3.6, settings=settings,
+                                          **source)
             for k in INDICATORS:
                 sweep[name][k].append(result.metrics[k])
 
     unilateral = {}
     for name in [n for n in ("passive", "fpl") if n in names]:
         say.note(f"{LABELS.get(name, name)} on bump with a unilateral tire ...")
-        design = build_design(name, speed=settings.speed, road_class=settings.road_class,
-                              tire="unilateral")
+        case = study_design(name, speed=settings.speed, road_class=settings.road_class,
+                            tire="unilateral", **source)
         road = bump_road(speed=settings.speed, onset=settings.bump_onset,
-                         duration=settings.duration, dt=design.dt)
-        unilateral[name] = dict(simulate(design.plant, design.controller, road,
-                                         dt=design.dt).metrics)
+                         duration=settings.duration, dt=case.dt)
+        unilateral[name] = dict(simulate(case.plant, case.controller, road,
+                                         dt=case.dt).metrics)
 
     say.note("optimal bound (full preview, IPOPT) on both roads ...")
     bounds = {}
     for road_name in ("iso-c", "bump"):
-        bounds[road_name] = design_scores(roads[road_name], names=names)
-    _write_bound(out, bounds)
+        bounds[road_name] = design_scores(roads[road_name], names=names, **source)
 
     _write_table5(out, table, names)
     _write_sweep(out, settings, sweep, names)
     _write_figures(out, settings, roads, runs, sweep, names)
     _write_metrics_json(out, settings, table, sweep, runs, fast, unilateral)
-    _write_readme(out, settings, table, sweep, names, fast, unilateral)
+    ref = study_design("lqr", speed=settings.speed, road_class=settings.road_class,
+                       ideal_force=True, **source).spec
+    context = {
+        "vehicle": "Table 4" if ref.vehicle == VehicleParams.paper() and (
+            ref.actuator == ActuatorParams.paper()) else "given (see metrics.json)",
+        "envelope": (-ref.actuator.max_pull_force, ref.actuator.max_push_force),
+        "travel": ref.vehicle.travel_limit,
+        "force_limit": force_limit(ref.vehicle, ref.actuator),
+    }
+    _write_bound(out, bounds, context)
+    _write_readme(out, settings, table, sweep, names, fast, unilateral, context)
     say.note(f"done in {time.perf_counter() - started:.1f} s; wrote {out}/")
     return {"table5": table, "sweep": sweep}
 
@@ -301,12 +392,13 @@ def _write_table5(out: Path, table: dict, names: list[str]) -> None:
     (out / "table5.md").write_text("\n".join(lines), encoding="utf-8")
 
 
-def _write_bound(out: Path, bounds: dict) -> None:
+def _write_bound(out: Path, bounds: dict, context: dict) -> None:
     import matplotlib.pyplot as plt
 
     lines = ["# The optimal bound: how far each design is from the best possible", "",
              "Full-preview optimal control (CasADi Opti + IPOPT) on the ideal-force quarter "
-             "car, force held over 1 ms, |F| <= 86 kN, travel within 110 mm, tire on the road. "
+             f"car, force held over 1 ms, |F| <= {context['force_limit'] / 1e3:.3g} kN, travel "
+             f"within {1e3 * context['travel']:.3g} mm, tire on the road. "
              "Objective: the mean over body acceleration, deflection and tire load of "
              "mean(x^2) / RMS_passive^2 on the same record (passive = 1). The designs run on "
              "the same ideal actuator here; no causal controller can score below the bound.",
@@ -397,7 +489,8 @@ def _write_metrics_json(out: Path, settings, table, sweep, runs, fast, unilatera
                                                  default=str), encoding="utf-8")
 
 
-def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral) -> None:
+def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral,
+                  context: dict) -> None:
     c, b = table["iso-c"], table["bump"]
     lines = [
         "# Results: the paper's study reproduced with suspension_ocp",
@@ -408,14 +501,14 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral) ->
         f"Settings: {settings.speed:g} m/s (36 km/h), {settings.duration:g} s records, "
         f"ISO 8608 class {settings.road_class} road (seed {settings.seed}), 0.11 m x 0.6 m "
         f"cosine bump met at t = {settings.bump_onset:g} s; controllers: "
-        f"{', '.join(LABELS.get(n, n) for n in names)}. Vehicle: Table 4. "
+        f"{', '.join(LABELS.get(n, n) for n in names)}. Vehicle: {context['vehicle']}. "
         "See `table5.md` for the numbers and `../docs/paper-reading.md` for every place "
         "where the model departs from the printed paper.",
         "",
         "## What agrees with the paper and what does not",
         "",
     ]
-    lines += _findings(c, b, names)
+    lines += _findings(c, b, names, context)
     lines += _sweep_findings(settings, sweep, names)
     for name, m in unilateral.items():
         lin = table["bump"][name]
@@ -429,12 +522,13 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral) ->
             f"{lin['rms_dynamic_tire_load'] / 1e3:.3g} kN. Table 5 keeps the paper's linear tire."
         )
     lines += ["", "## How the designs were made", "",
-              "See `../docs/architecture.md`: LQR weights from a grid search with a margin "
-              "floor (the paper's NSGA-II stand-in), LQG with the measured actuator force as "
+              "See `../docs/architecture.md` and `../docs/design-rules.md`: LQR weights from a "
+              "normalised grid search with a margin floor (the paper's NSGA-II stand-in), "
+              "LQG with the measured actuator force as "
               "the filter input, FPL = LQG + fuzzy PID on the washout-filtered body "
               "displacement tracking the impedance correction, all driving the "
-              "valve-controlled cylinder through the inner force loop (k_p = 300 1/s, "
-              "0.2 ms).", "", "## Files", "",
+              "valve-controlled cylinder through the inner force loop (its gain the coupled "
+              "hydraulic mode, `../docs/design-rules.md`).", "", "## Files", "",
               "- `table5.csv`, `table5.md`: Table 5 (model and paper side by side).",
               "- `speed_sweep.csv`, `fig8_speed_sweep.png`: Figure 8.",
               "- `fig2_road_c.png`, `fig3_bump.png`: Figures 2 and 3.",
@@ -445,7 +539,7 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral) ->
     (out / "README.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-def _findings(c: dict, b: dict, names: list[str]) -> list[str]:
+def _findings(c: dict, b: dict, names: list[str], context: dict) -> list[str]:
     lines = []
     ps_c, ps_b = c["passive"], b["passive"]
     ratio = ps_c["rms_body_accel"] / ps_c["rms_suspension_deflection"]
@@ -473,7 +567,8 @@ def _findings(c: dict, b: dict, names: list[str]) -> list[str]:
             lines.append(f"- {lab} vs PS on the {road_name} (reduction): {', '.join(parts)}; "
                          f"{'all three reduced' if better else 'NOT all three reduced'}; "
                          f"max travel {1e3 * by[name]['max_travel']:.1f} mm "
-                         f"({'within' if by[name]['travel_ok'] else 'OUTSIDE'} +/-110 mm).")
+                         f"({'within' if by[name]['travel_ok'] else 'OUTSIDE'} "
+                         f"+/-{1e3 * context['travel']:.3g} mm).")
     if "fpl" in names and "lqr" in names:
         for road_name, by in (("class C road", c), ("bump", b)):
             shorts = ("accel", "deflection", "tire load")
@@ -489,7 +584,8 @@ def _findings(c: dict, b: dict, names: list[str]) -> list[str]:
         lines.append(f"- {LABELS.get(name, name)}: total cylinder force between "
                      f"{min(by[name]['min_actuator_force'] for by in (c, b)) / 1e3:.1f} and "
                      f"{max(by[name]['max_actuator_force'] for by in (c, b)) / 1e3:.1f} kN "
-                     "(envelope -31.5 .. +141.75 kN); demand saturated "
+                     f"(envelope {context['envelope'][0] / 1e3:.4g} .. "
+                     f"+{context['envelope'][1] / 1e3:.5g} kN); demand saturated "
                      f"{100 * sat[0]:.2f} % (class C) and {100 * sat[1]:.2f} % (bump) of the time.")
     return lines
 

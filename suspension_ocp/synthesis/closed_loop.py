@@ -15,7 +15,11 @@ The plant is sampled with :meth:`LinearSystem.discretize` (zero-order hold).
   and the command;
 * :func:`loop_transfer`: the loop broken at the plant input, ``L = -K G`` in
   the negative-feedback convention (the closed loop is stable when ``1 + L``
-  has no unstable zeros), for stability margins.
+  has no unstable zeros), for stability margins;
+* :func:`road_input_form`: the plant with one physical road input (the road
+  height, its velocity implied, or the road velocity, its height integrated)
+  instead of the pair ``(z_r, dz_r)`` the simulator feeds, so that a step or a
+  Bode plot from it is the physical one.
 
 A controller is a :class:`LinearSystem` from plant outputs (its
 ``input_names`` name them) to the plant input (its one output), continuous
@@ -32,12 +36,16 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ControllerError, SuspensionOCPError
-from ..labels import plain_labels, strip_unit
+from ..labels import ROAD_HEIGHT, ROAD_VELOCITY, plain_labels, strip_unit
 from ..models.linear import LinearSystem
 from ..validation import check_number
 
 __all__ = ["LinearController", "as_linear_controller", "sampled_plant",
-           "discrete_closed_loop", "loop_transfer"]
+           "discrete_closed_loop", "loop_transfer", "ROAD_INPUTS", "road_input_form",
+           "road_rate_outputs"]
+
+ROAD_INPUTS = ("height", "velocity")
+"""Physical road inputs of :func:`road_input_form`."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -397,4 +405,105 @@ def loop_transfer(
         A=AL, B=BL, E=np.zeros((n + nc, 0)), C=CL, D=DL.reshape(1, 1), F=np.zeros((1, 0)),
         state_names=names, input_names=("loop_input [-]",), disturbance_names=(),
         output_names=("loop_output [-]",), period=T,
+    )
+
+
+def _road_columns(plant: LinearSystem) -> tuple[int, int]:
+    if not isinstance(plant, LinearSystem) or plant.is_discrete:
+        raise SuspensionOCPError(
+            "plant must be a continuous-time LinearSystem (plant.linearize()); got "
+            f"{type(plant).__name__}"
+        )
+    try:
+        return (plant.disturbance_index(strip_unit(ROAD_HEIGHT)),
+                plant.disturbance_index(strip_unit(ROAD_VELOCITY)))
+    except ValueError:
+        raise SuspensionOCPError(
+            f"plant must have the disturbances {ROAD_HEIGHT!r} and {ROAD_VELOCITY!r}; it has "
+            f"{list(plant.disturbance_names)}"
+        ) from None
+
+
+def road_rate_outputs(plant: LinearSystem) -> tuple[str, ...]:
+    """Outputs with a direct road-velocity term: improper from the road height.
+
+    The dynamic tire load (7) ``k_t (z_u - z_r) + c_t (dz_u - dz_r)`` holds
+    ``-c_t dz_r``: from the road height it is ``-c_t s z_r``, which no
+    state-space model holds (it is empty for ``c_t = 0``).
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Continuous plant with disturbances ``road_height`` and ``road_velocity``.
+
+    Returns
+    -------
+    tuple of str
+        Their labels, in output order.
+    """
+    _, i_v = _road_columns(plant)
+    return tuple(n for n, f in zip(plant.output_names, plant.F[:, i_v]) if f != 0.0)
+
+
+def road_input_form(plant: LinearSystem, road_input: str = "height") -> LinearSystem:
+    """The plant with one physical road input instead of the pair ``(z_r, dz_r)``.
+
+    The plant's models take the road height and velocity as two disturbances
+    (``dx = A x + B u + E_h z_r + E_v dz_r``, ``y = C x + D u + F_h z_r + F_v dz_r``)
+    that the simulator feeds consistently; alone, either column is not a road
+    (a height with no velocity moves only the absolute displacements). Here:
+
+    * ``road_input="height"``: the response to a road of height ``z_r``, its
+      velocity ``s z_r`` implied. With ``x~ = x - E_v z_r`` (the state the road
+      velocity would have kicked), ``dx~ = A x~ + B u + (A E_v + E_h) z_r`` and
+      ``y = C x~ + D u + (C E_v + F_h) z_r + F_v dz_r``. The last term is
+      improper (:func:`road_rate_outputs`, the tire damping's ``-c_t s z_r``)
+      and is dropped: the rows of those outputs are exact for a road held
+      between samples (a staircase, as :meth:`LinearSystem.discretize` holds
+      it), where ``dz_r = 0`` except at the steps; a caller wanting a smooth
+      road's response of those outputs multiplies the velocity form's by ``s``.
+      The state names are kept (the state is ``x~``, equal to ``x`` on a level
+      road).
+    * ``road_input="velocity"``: the response to a road of velocity ``dz_r``,
+      its height ``z_r`` integrated in one more state ``road_height [m]``
+      (``dz_r`` in, a pole at ``s = 0`` that belongs to the road, not the
+      loop). Every output is proper.
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Continuous plant with disturbances ``road_height`` and ``road_velocity``
+        (``plant.linearize()``).
+    road_input : str
+        ``"height"`` or ``"velocity"`` (:data:`ROAD_INPUTS`).
+
+    Returns
+    -------
+    LinearSystem
+        Continuous, the same inputs and outputs, one disturbance (``road_height
+        [m]`` or ``road_velocity [m/s]``).
+    """
+    i_h, i_v = _road_columns(plant)
+    if road_input not in ROAD_INPUTS:
+        raise SuspensionOCPError(
+            f"road_input must be one of {', '.join(ROAD_INPUTS)}; got {road_input!r}"
+        )
+    e_h, e_v = plant.E[:, [i_h]], plant.E[:, [i_v]]
+    f_h, f_v = plant.F[:, [i_h]], plant.F[:, [i_v]]
+    if road_input == "height":
+        return dataclasses.replace(
+            plant, E=plant.A @ e_v + e_h, F=plant.C @ e_v + f_h,
+            disturbance_names=(ROAD_HEIGHT,),
+        )
+    n, m = plant.n_states, plant.B.shape[1]
+    A = np.block([[plant.A, e_h], [np.zeros((1, n + 1))]])
+    return dataclasses.replace(
+        plant,
+        A=A,
+        B=np.vstack([plant.B, np.zeros((1, m))]),
+        E=np.vstack([e_v, [[1.0]]]),
+        C=np.hstack([plant.C, f_h]),
+        F=f_v,
+        state_names=plant.state_names + (ROAD_HEIGHT,),
+        disturbance_names=(ROAD_VELOCITY,),
     )

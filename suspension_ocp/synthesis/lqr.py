@@ -95,6 +95,30 @@ class LQRResult:
     state_names: tuple[str, ...] = ()
     input_names: tuple[str, ...] = ()
 
+    def to_control(self) -> Any:
+        """The state feedback ``u = -K x`` as a static python-control system.
+
+        A ``StateSpace`` with no states, inputs the plant states and outputs
+        the plant inputs (named by their labels without units, ``x0..`` and
+        ``u0..`` when the result carries no labels), ``D = -K``: connect it to
+        the plant with ``control.feedback(plant, gain, sign=+1)`` or
+        ``control.interconnect``.
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        try:
+            import control
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ImportError("to_control() needs python-control: pip install control, or "
+                              "install suspension_ocp with its 'test' extra") from exc
+        m, n = self.K.shape
+        states = plain_labels(self.state_names) or tuple(f"x{i}" for i in range(n))
+        inputs = plain_labels(self.input_names) or tuple(f"u{i}" for i in range(m))
+        return control.ss(np.zeros((0, 0)), np.zeros((0, n)), np.zeros((m, 0)),
+                          -np.asarray(self.K), inputs=list(states), outputs=list(inputs))
+
 
 def output_weights(
     sys: LinearSystem,

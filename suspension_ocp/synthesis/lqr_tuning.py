@@ -34,6 +34,9 @@ from .lqr import PAPER_OUTPUTS, paper_lqr
 from .margins import Margins, loop_margins
 
 __all__ = [
+    "highest_crossover",
+    "WeightScales",
+    "weight_scales",
     "NSGA2Result",
     "nsga2_lqr_tuning",
     "LQRWeightSearch",
@@ -98,6 +101,156 @@ class NSGA2Result:
     seed: int
 
 
+def highest_crossover(sys: LinearSystem, K: np.ndarray) -> float:
+    """The highest frequency (rad/s) at which ``|L(j omega)| = 1`` for ``L = K (sI - A)^-1 B``.
+
+    The loop of a state feedback can cross ``|L| = 1`` several times (lightly
+    damped plant modes); the bandwidth an actuator must deliver is set by the
+    last crossing, beyond which ``|L| < 1``. Found on a logarithmic grid (400
+    points per decade) from a hundredth of the slowest plant mode up to where
+    the high-frequency asymptote ``|K B| / omega`` is below 1/10, refined by
+    bisection; 0 if ``|L| < 1`` everywhere.
+
+    Parameters
+    ----------
+    sys : LinearSystem
+        Continuous plant with one input.
+    K : ndarray
+        Gain, shape (1, n_states), ``u = -K x``.
+
+    Returns
+    -------
+    float
+        rad/s.
+    """
+    A, B = np.asarray(sys.A), np.asarray(sys.B)
+    K = np.asarray(K, dtype=float).reshape(1, -1)
+    n = A.shape[0]
+    eig = np.abs(np.linalg.eigvals(A))
+    lo = 1e-2 * max(float(eig[eig > 0].min()) if np.any(eig > 0) else 1.0, 1e-6)
+    hi = 10.0 * max(float(np.abs(K @ B).item()), float(eig.max()), lo)
+
+    def mag(w: float) -> float:
+        return float(abs((K @ np.linalg.solve(1j * w * np.eye(n) - A, B)).item()))
+
+    grid = np.geomspace(lo, hi, max(int(400 * np.log10(hi / lo)), 2))
+    above = np.array([mag(w) >= 1.0 for w in grid])
+    if not above.any():
+        return 0.0
+    k = int(np.flatnonzero(above)[-1])
+    if k == grid.size - 1:
+        return float(grid[-1])
+    a, b = grid[k], grid[k + 1]
+    for _ in range(40):
+        mid = math.sqrt(a * b)
+        a, b = (mid, b) if mag(mid) >= 1.0 else (a, mid)
+    return float(math.sqrt(a * b))
+
+
+@dataclasses.dataclass(frozen=True)
+class WeightScales:
+    """Natural scales of the paper's LQR weights for one plant and road.
+
+    A weight ``q_i`` on an output whose passive RMS is ``s_i`` (stationary, on
+    the scoring road) counts that output in units of its own passive level
+    when ``q_i = 1 / s_i^2``; the control weight counts the force in units of
+    ``f_ref`` when ``r = 1 / f_ref^2``, with ``f_ref = m_s s_accel``, the force
+    that gives the body the passive car's RMS acceleration (the passive
+    strut's own RMS force). Weights written relative to these scales
+    (``q_i = q~_i / s_i^2``, ``r = r~ / f_ref^2``) mean the same thing on a
+    300 kg car and a 6 t truck, and, since every scale grows with the square
+    root of the road intensity, on every road class and speed: a relative
+    weight gives the same gain ``K`` whatever the road.
+
+    Attributes
+    ----------
+    outputs : tuple of str
+        The weighted outputs, :data:`~suspension_ocp.synthesis.lqr.PAPER_OUTPUTS`.
+    output_rms : tuple of float
+        Passive RMS ``s_i`` of each (its unit: m, m, m/s^2, m/s).
+    force_scale : float
+        ``f_ref`` (N): the passive RMS body acceleration over the body
+        acceleration's force feedthrough ``d(ddz_s)/dF = 1 / m_s``.
+    """
+
+    outputs: tuple[str, ...]
+    output_rms: tuple[float, ...]
+    force_scale: float
+
+    def absolute(self, relative: Mapping[str, float]) -> dict[str, float]:
+        """Weights ``q1..q4, r`` in the paper's units from relative ones.
+
+        Parameters
+        ----------
+        relative : mapping
+            ``{"q1", "q2", "q3", "q4", "r"}`` relative to the natural scales (-).
+
+        Returns
+        -------
+        dict
+            ``q1..q4`` in 1/(output unit)^2, ``r`` in 1/N^2.
+        """
+        out = {f"q{i + 1}": float(relative[f"q{i + 1}"]) / s**2
+               for i, s in enumerate(self.output_rms)}
+        out["r"] = float(relative["r"]) / self.force_scale**2
+        return out
+
+    def relative(self, absolute: Mapping[str, float]) -> dict[str, float]:
+        """The inverse of :meth:`absolute`: relative weights from the paper's.
+
+        Parameters
+        ----------
+        absolute : mapping
+            ``{"q1", "q2", "q3", "q4", "r"}`` in the paper's units.
+
+        Returns
+        -------
+        dict
+            The same weights relative to the natural scales (-).
+        """
+        out = {f"q{i + 1}": float(absolute[f"q{i + 1}"]) * s**2
+               for i, s in enumerate(self.output_rms)}
+        out["r"] = float(absolute["r"]) * self.force_scale**2
+        return out
+
+
+def weight_scales(sys: LinearSystem, *, roughness: str | float, speed: float) -> WeightScales:
+    """Natural scales of the LQR weights: passive RMS of each output, a force scale.
+
+    Parameters
+    ----------
+    sys : LinearSystem
+        The linearised quarter car (outputs of (4), a ``road_velocity``
+        disturbance, one force input), open-loop stable.
+    roughness : str or float
+        ISO 8608 class or ``G_q(n0)`` (m^3) of the scoring road.
+    speed : float
+        Vehicle speed (m/s).
+
+    Returns
+    -------
+    WeightScales
+    """
+    ch = quantity_channels(sys, road_velocity_psd(roughness, speed))
+    P0 = stationary_covariance(sys.A, ch.noise)
+    idx = [sys.output_index(o) for o in PAPER_OUTPUTS]
+    s_out = np.sqrt(np.einsum("ij,jk,ik->i", sys.C[idx], P0, sys.C[idx]))
+    if not np.all(s_out > 0):
+        raise SynthesisError(
+            "every output of (4) must move on the road to scale its weight; passive RMS "
+            f"{dict(zip(PAPER_OUTPUTS, s_out.tolist()))}"
+        )
+    d_accel = abs(float(ch.d["body_accel"][0]))
+    if not d_accel > 0:
+        raise SynthesisError(
+            "the body acceleration must depend on the force input (D = 1/m_s) to scale the "
+            "control weight; select the force input of the quarter car"
+        )
+    s_accel = s_out[PAPER_OUTPUTS.index("body_accel")]
+    return WeightScales(tuple(PAPER_OUTPUTS), tuple(float(s) for s in s_out),
+                        float(s_accel / d_accel))
+
+
 def nsga2_lqr_tuning(
     sys: LinearSystem,
     *,
@@ -111,9 +264,9 @@ def nsga2_lqr_tuning(
 ) -> NSGA2Result:
     """Tune the paper's LQR weights q1..q4, r with NSGA-II (pymoo), as the paper does.
 
-    The decision variables are ``log10`` of the weights relative to a natural
-    scale (``1 / s^2`` for an output whose passive RMS is ``s``; for ``r``, the
-    inverse square of the RMS force bound), each in ``[-log10_span,
+    The decision variables are ``log10`` of the weights relative to their
+    natural scales (:class:`WeightScales`: ``1 / s^2`` for an output whose
+    passive RMS is ``s``; for ``r``, ``1 / (m_s s_accel)^2``), each in ``[-log10_span,
     +log10_span]``. The objective is the RMS body acceleration of the LQR loop
     (Lyapunov evaluation, :func:`~suspension_ocp.synthesis.covariance.closed_loop_rms`),
     the constraints ``rms / bound - 1 <= 0`` for the finite ``bounds``.
@@ -149,13 +302,10 @@ def nsga2_lqr_tuning(
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise SuspensionOCPError(f"{name} must be an integer >= 1; got {v!r}")
     span = check_number("log10_span", log10_span, "(decades)", error=SuspensionOCPError)
-    _, ch, rms_bounds, scaled = design_setup(sys, roughness, speed, bounds)
+    _, ch, rms_bounds, _ = design_setup(sys, roughness, speed, bounds)
     limits = rms_bounds.as_dict()
-    P0 = stationary_covariance(sys.A, ch.noise)
-    idx = [sys.output_index(o) for o in PAPER_OUTPUTS]
-    s_out = np.sqrt(np.einsum("ij,jk,ik->i", sys.C[idx], P0, sys.C[idx]))
-    f_ref = limits["actuator_force"] if math.isfinite(limits["actuator_force"]) else scaled.s_u
-    ref = np.concatenate([1.0 / s_out**2, [1.0 / f_ref**2]])
+    scales = weight_scales(sys, roughness=roughness, speed=speed)
+    ref = np.concatenate([1.0 / np.asarray(scales.output_rms)**2, [1.0 / scales.force_scale**2]])
     finite = list(rms_bounds.finite())
     count = [0]
 
@@ -216,7 +366,14 @@ class LQRWeightSearch:
     Attributes
     ----------
     weights : dict
-        ``q1..q4`` and ``r`` of the paper's cost (30)-(31) (``q3`` fixed to 1).
+        ``q1..q4`` and ``r`` of the paper's cost (30)-(31) in its units
+        (1/m^2, 1/m^2, s^4/m^2, s^2/m^2, 1/N^2): what
+        :func:`~suspension_ocp.synthesis.lqr.paper_lqr` takes.
+    relative_weights : dict
+        The same weights relative to their natural scales (:class:`WeightScales`;
+        ``q3 = 1``): the grid point chosen.
+    scales : WeightScales
+        The natural scales of this plant and road.
     K : ndarray
         Gain for ``u = -K x``.
     objective : float
@@ -231,6 +388,8 @@ class LQRWeightSearch:
     """
 
     weights: dict[str, float]
+    relative_weights: dict[str, float]
+    scales: WeightScales
     K: np.ndarray
     objective: float
     rms: dict[str, float]
@@ -242,8 +401,10 @@ class LQRWeightSearch:
     def summary(self) -> str:
         """A few lines for a CLI."""
         w = ", ".join(f"{k}={v:.3g}" for k, v in self.weights.items())
+        rel = ", ".join(f"{k}={v:.3g}" for k, v in self.relative_weights.items())
         r = self.rms
-        return (f"LQR weights {w}\n  objective (mean RMS ratio to passive) {self.objective:.4f}"
+        return (f"LQR weights {w}\n  (relative to the passive RMS and the force scale: {rel})"
+                f"\n  objective (mean RMS ratio to passive) {self.objective:.4f}"
                 f"\n  RMS accel {r['body_accel']:.4g} m/s^2, deflection "
                 f"{r['suspension_deflection']:.4g} m, tire load {r['dynamic_tire_load']:.4g} N, "
                 f"force {r['actuator_force']:.4g} N\n  {self.feasible} of {self.evaluated} "
@@ -259,10 +420,12 @@ def search_lqr_weights(
     min_gain_margin_db: float = 6.0,
     min_phase_margin_deg: float = 45.0,
     min_delay_margin_ms: float = 5.0,
-    log10_q1: Sequence[float] = tuple(range(0, 9)),
-    log10_q2: Sequence[float] = tuple(range(0, 11)),
-    q4_values: Sequence[float] = (0.0, 1.0, 1e2, 1e4),
-    r_values: Sequence[float] = (1e-10, 1e-8, 1e-7, 1e-6),
+    max_crossover_frequency: float = math.inf,
+    max_ratios: Mapping[str, float] | None = None,
+    log10_q1: Sequence[float] = tuple(range(-2, 4)),
+    log10_q2: Sequence[float] = tuple(range(-2, 4)),
+    q4_values: Sequence[float] = (0.0, 0.01, 0.1, 1.0, 10.0),
+    r_values: Sequence[float] = (1e-4, 1e-3, 1e-2, 0.1, 1.0),
 ) -> LQRWeightSearch:
     """Tune the paper's LQR weights by a deterministic grid search (the NSGA-II stand-in).
 
@@ -277,6 +440,17 @@ def search_lqr_weights(
     gains crossing over near 1000 rad/s, which a hydraulic actuator sampled at
     1 ms cannot realise.
 
+    The grid is in relative weights (:class:`WeightScales`, the coordinates of
+    :func:`nsga2_lqr_tuning`): ``q_i = q~_i / s_i^2`` with ``s_i`` the passive
+    RMS of output ``i`` of (4) on the scoring road, ``r = r~ / f_ref^2`` with
+    ``f_ref = m_s s_accel``, and ``q~_3 = 1`` (the body acceleration) fixing
+    the scale. Every output counts in units of its own passive level and the
+    force in units of the passive strut's, so the same grid serves a 300 kg
+    car and a 6 t truck, and gives the same gain on every road where no bound
+    is active. The default grid (900 points, decades) holds the weights the
+    earlier absolute grid picked for the paper's truck (``q~ = 0.92, 0.89, 1,
+    0.26``, ``r~ = 3.1e-3``) within half a decade of a grid point.
+
     Parameters
     ----------
     sys : LinearSystem
@@ -288,20 +462,34 @@ def search_lqr_weights(
         Vehicle speed (m/s) of the scoring road.
     bounds : RMSBounds, optional
         RMS bounds every candidate must meet; default :meth:`RMSBounds.paper`
-        (pass ``RMSBounds.paper(vehicle)`` for another vehicle).
+        (pass ``RMSBounds.paper(vehicle, force_authority=...)`` for another
+        vehicle and actuator).
     min_gain_margin_db : float
         Floor on both gain margins (dB).
     min_phase_margin_deg : float
         Floor on the phase margin (deg).
     min_delay_margin_ms : float
         Floor on the delay margin (ms).
+    max_crossover_frequency : float
+        Ceiling on the loop's highest gain crossover (rad/s,
+        :func:`highest_crossover`); default none.
+        An actuator behind a force loop of bandwidth ``k_p`` keeps the outer
+        margins only if the outer loop crosses over well below ``k_p``; the
+        designs pass a tenth of the actuator's hydraulic mode
+        (:func:`~suspension_ocp.studies.design_rules.tuned_lqr`).
+    max_ratios : mapping, optional
+        Ceilings on RMS ratios to passive, ``{"body_accel": ...,
+        "suspension_deflection": ..., "dynamic_tire_load": ...}`` (any subset,
+        each > 0); default none. 1 for all three asks every candidate to improve
+        on passive in all three, the paper's goal; the designs pass
+        :data:`~suspension_ocp.studies.design_rules.LQR_MAX_RATIO`.
     log10_q1, log10_q2 : sequence of float
-        Grid of ``log10 q1`` (q1 in 1/m^2) and ``log10 q2`` (1/m^2); ``q3 = 1``
-        (s^4/m^2) fixes the scale.
+        Grid of ``log10 q~1`` (suspension deflection) and ``log10 q~2`` (tire
+        deflection), decades relative to their natural scales (-).
     q4_values : sequence of float
-        Grid of ``q4 >= 0`` (s^2/m^2).
+        Grid of the relative wheel-velocity weight ``q~4 >= 0`` (-).
     r_values : sequence of float
-        Grid of ``r > 0`` (1/N^2).
+        Grid of the relative control weight ``r~ > 0`` (-).
 
     Returns
     -------
@@ -312,15 +500,27 @@ def search_lqr_weights(
     InfeasibleDesignError
         If no grid point meets the bounds and the margins.
     """
-    rms_bounds = resolve_bounds(bounds).as_dict()
+    rms_bounds = resolve_bounds(bounds)
+    limits = rms_bounds.as_dict()
+    if max_crossover_frequency != math.inf:
+        max_crossover_frequency = check_number(
+            "max_crossover_frequency", max_crossover_frequency, "rad/s (math.inf: none)",
+            error=SuspensionOCPError)
+    keys = ("body_accel", "suspension_deflection", "dynamic_tire_load")
+    ceilings = dict(max_ratios or {})
+    for k, v in ceilings.items():
+        if k not in keys:
+            raise SuspensionOCPError(f"max_ratios: unknown indicator {k!r}; valid ones are: "
+                                     f"{', '.join(keys)}")
+        ceilings[k] = check_number(f"max_ratios[{k!r}]", v, "(-)", error=SuspensionOCPError)
     grid_q1 = _grid("log10_q1", log10_q1, minimum=None)
     grid_q2 = _grid("log10_q2", log10_q2, minimum=None)
     grid_q4 = _grid("q4_values", q4_values, minimum=0.0, strict=False)
     grid_r = _grid("r_values", r_values, minimum=0.0)
+    scales = weight_scales(sys, roughness=roughness, speed=speed)
     ch = quantity_channels(sys, road_velocity_psd(roughness, speed))
     zero = np.zeros((1, sys.n_states))
     passive = channel_rms(ch, stationary_covariance(sys.A - sys.B @ zero, ch.noise), zero)
-    keys = ("body_accel", "suspension_deflection", "dynamic_tire_load")
     ranked = []
     evaluated = 0
     for lq1 in grid_q1:
@@ -328,30 +528,35 @@ def search_lqr_weights(
             for q4 in grid_q4:
                 for r in grid_r:
                     evaluated += 1
-                    q = (10.0**lq1, 10.0**lq2, 1.0, q4)
+                    rel = {"q1": 10.0**lq1, "q2": 10.0**lq2, "q3": 1.0, "q4": q4, "r": r}
+                    w = scales.absolute(rel)
                     try:  # lqr raises for a Riccati failure or an unstable loop
-                        K = _paper_gain(sys, q, r)
+                        K = _paper_gain(sys, (w["q1"], w["q2"], w["q3"], w["q4"]), w["r"])
                     except (np.linalg.LinAlgError, ValueError):
                         continue
                     rms = channel_rms(ch, stationary_covariance(sys.A - sys.B @ K, ch.noise), K)
-                    if any(rms[k] > rms_bounds[k] for k in rms_bounds):
+                    if any(rms[k] > limits[k] for k in limits):
                         continue
-                    score = float(np.mean([rms[k] / passive[k] for k in keys]))
-                    ranked.append((score, q, r, K, rms))
+                    ratios = {k: rms[k] / passive[k] for k in keys}
+                    if any(ratios[k] > c for k, c in ceilings.items()):
+                        continue
+                    score = float(np.mean(list(ratios.values())))
+                    ranked.append((score, rel, w, K, rms))
     ranked.sort(key=lambda t: t[0])
-    for score, q, r, K, rms in ranked:
+    for score, rel, w, K, rms in ranked:
         m = loop_margins(sys, K)
         if (m.gain_margin_upper_db >= min_gain_margin_db
                 and -m.gain_margin_lower_db >= min_gain_margin_db
                 and m.phase_margin_deg >= min_phase_margin_deg
-                and m.delay_margin_ms >= min_delay_margin_ms):
-            weights = {"q1": q[0], "q2": q[1], "q3": q[2], "q4": q[3], "r": r}
-            return LQRWeightSearch(weights, K, score, rms, passive, m, evaluated, len(ranked))
+                and m.delay_margin_ms >= min_delay_margin_ms
+                and highest_crossover(sys, K) <= max_crossover_frequency):
+            return LQRWeightSearch(w, rel, scales, K, score, rms, passive, m, evaluated,
+                                   len(ranked))
     raise InfeasibleDesignError(
         f"no LQR weight on the grid meets the RMS bounds and the margins (GM >= "
         f"{min_gain_margin_db} dB, PM >= {min_phase_margin_deg} deg, delay >= "
-        f"{min_delay_margin_ms:g} ms); {len(ranked)} of {evaluated} met the bounds; "
-        "relax a margin or widen the grid"
+        f"{min_delay_margin_ms:g} ms, crossover <= {max_crossover_frequency:g} rad/s); "
+        f"{len(ranked)} of {evaluated} met the RMS bounds (travel, tire load and force, "
+        f"3 sigma for RMSBounds.paper) and the ratio ceilings {ceilings or 'none'} to "
+        "passive; relax a margin or a bound, or widen the grid"
     )
-
-

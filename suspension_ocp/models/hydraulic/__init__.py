@@ -21,7 +21,9 @@ One topic per module:
     :func:`hydraulic_function`), its static equilibrium (:func:`operating_point`)
     and small-signal coefficients (:func:`valve_coefficients`).
 :mod:`~suspension_ocp.models.hydraulic.sizing`
-    The valve size from the study's bump, on the project's quarter car
+    An actuator sized for any vehicle by Table 4's rules (:func:`size_actuator`),
+    the check of a given one against a vehicle (:func:`check_actuator`), and the
+    valve size from the study's bump, on the project's quarter car
     (:func:`bump_deflection_velocity`, :func:`size_port_area_gradient`).
 :mod:`~suspension_ocp.models.hydraulic.reduced`
     The paper's reduced load-pressure form (13)-(16), (19), (23)-(24), its
@@ -55,7 +57,15 @@ from .reduced import (
     reduced_load_flow,
     reduced_load_pressure_rate,
 )
-from .sizing import bump_deflection_velocity, size_port_area_gradient
+from .sizing import (
+    END_CUSHION,
+    TABLE4_AUTHORITY_RATIO,
+    ActuatorSizing,
+    bump_deflection_velocity,
+    check_actuator,
+    size_actuator,
+    size_port_area_gradient,
+)
 from .smoothing import signed_sqrt, smooth_clip, smooth_ramp
 
 __all__ = [
@@ -72,6 +82,11 @@ __all__ = [
     "check_valve_margin",
     "bump_deflection_velocity",
     "size_port_area_gradient",
+    "TABLE4_AUTHORITY_RATIO",
+    "END_CUSHION",
+    "ActuatorSizing",
+    "size_actuator",
+    "check_actuator",
     "load_flow",
     "load_pressure",
     "manifold_chamber_pressures",
