@@ -42,20 +42,30 @@ from suspension_ocp.synthesis.lqr import PAPER_OUTPUTS, output_weights, paper_lq
 from suspension_ocp.synthesis.lqr_tuning import (  # noqa: E402
     nsga2_lqr_tuning,
     search_lqr_weights,
+    weight_scales,
 )
 
-# The default grid of search_lqr_weights: log10 q1, log10 q2, q4, r (q3 = 1).
-GRID = [(10.0**a, 10.0**b, 1.0, q4, r) for a in range(0, 9) for b in range(0, 11)
-        for q4 in (0.0, 1.0, 1e2, 1e4) for r in (1e-10, 1e-8, 1e-7, 1e-6)]
+# The default grid of search_lqr_weights, relative to the natural scales (q3 = 1):
+# log10 q1, log10 q2 in -2..3, q4 in {0, 0.01, 0.1, 1, 10}, r in {1e-4 .. 1}.
+REL_GRID = [dict(q1=10.0**a, q2=10.0**b, q3=1.0, q4=q4, r=r) for a in range(-2, 4)
+            for b in range(-2, 4) for q4 in (0.0, 0.01, 0.1, 1.0, 10.0)
+            for r in (1e-4, 1e-3, 1e-2, 0.1, 1.0)]
 
 
-def _riccati_checked(sys) -> None:
-    for q1, q2, q3, q4, r in GRID:
+def _grid(sys, roughness: str, speed: float) -> list[tuple[float, ...]]:
+    """The default grid in the paper's units for this plant and road."""
+    scales = weight_scales(sys, roughness=roughness, speed=speed)
+    return [tuple(scales.absolute(w)[k] for k in ("q1", "q2", "q3", "q4", "r"))
+            for w in REL_GRID]
+
+
+def _riccati_checked(sys, grid) -> None:
+    for q1, q2, q3, q4, r in grid:
         paper_lqr(sys, q1=q1, q2=q2, q3=q3, q4=q4, r=r)
 
 
-def _riccati_bare(sys) -> None:
-    for q in GRID:
+def _riccati_bare(sys, grid) -> None:
+    for q in grid:
         Q, R, N = output_weights(sys, weights=dict(zip(PAPER_OUTPUTS, q[:4], strict=True)),
                                  control_weight=q[4])
         S = sla.solve_continuous_are(sys.A, sys.B, Q, R, s=N)
@@ -106,10 +116,11 @@ def main() -> None:
     print("NSGA-II weights: " + ", ".join(f"{k} = {v:.4g}" for k, v in ga.weights.items()))
 
     t_search = _median_time(search_lqr_weights, sys, repeat=args.repeat)
-    t_checked = _median_time(_riccati_checked, sys, repeat=args.repeat)
-    t_bare = _median_time(_riccati_bare, sys, repeat=args.repeat)
+    grid = _grid(sys, args.roughness, args.speed)
+    t_checked = _median_time(_riccati_checked, sys, grid, repeat=args.repeat)
+    t_bare = _median_time(_riccati_bare, sys, grid, repeat=args.repeat)
     print()
-    print(f"grid search, {len(GRID)} candidates (median of {args.repeat}):")
+    print(f"grid search, {len(grid)} candidates (median of {args.repeat}):")
     print(f"  search_lqr_weights                 {t_search:8.3f} s")
     print(f"  Riccati solves via lqr.paper_lqr   {t_checked:8.3f} s")
     print(f"  same solves, bare scipy            {t_bare:8.3f} s   "

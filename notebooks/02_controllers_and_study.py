@@ -25,7 +25,8 @@
 # 3. the three active designs, LQR, LQG and FPL (the paper's position-force
 #    loop), each driving the cylinder through the inner force loop (27);
 # 4. the comfort / grip trade-off as an H2 Pareto front;
-# 5. a short version of the paper's study, Table 5 and Figures 8-11.
+# 5. a short version of the paper's study, Table 5 and Figures 8-11;
+# 6. the same designs on a passenger car, every number from its own scales.
 #
 # Set `SUSPENSION_OCP_FAST=1` to shorten every step (the CI does).
 
@@ -39,14 +40,22 @@ import numpy as np
 import pandas as pd
 from IPython.display import Image, Markdown, display
 
+from suspension_ocp.models.hydraulic.params import ActuatorParams
 from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.params import VehicleParams
 from suspension_ocp.plotting import plot_pareto
+from suspension_ocp.studies.design_file import load_vehicle
+from suspension_ocp.studies.design_rules import (
+    FORCE_LOOP_CROSSOVER_RATIO,
+    force_limit,
+    hydraulic_mode,
+    tuned_lqr,
+)
 from suspension_ocp.studies.designs import build_design
 from suspension_ocp.studies.paper import StudySettings, run_paper_study
-from suspension_ocp.synthesis.h2 import RMSBounds, pareto_front
-from suspension_ocp.synthesis.lqr_tuning import search_lqr_weights
 from suspension_ocp.synthesis.closed_loop import loop_transfer
+from suspension_ocp.synthesis.covariance import closed_loop_rms, controller_rms
+from suspension_ocp.synthesis.h2 import RMSBounds, pareto_front
 from suspension_ocp.synthesis.margins import loop_margins
 
 FAST = os.environ.get("SUSPENSION_OCP_FAST", "0") == "1"
@@ -59,19 +68,23 @@ print(f"fast mode: {FAST}")
 #
 # The cost (30)-(31) weighs suspension deflection ($q_1$), tire deflection
 # ($q_2$), body acceleration ($q_3 = 1$, the scale) and wheel velocity ($q_4$),
-# and the force with $r$. `search_lqr_weights` scores each candidate by the stationary
-# RMS values on the class C road at 10 m/s (a Lyapunov equation, no
-# simulation): the mean of the three RMS ratios to the passive suspension,
-# subject to the paper's 3-sigma bounds (travel, tire grip, force) and to
-# stability margins at the actuator input (6 dB gain, 45 deg phase, 5 ms delay).
-# The grid (1584 candidates by default) is the one the designs of 2.3 use,
-# so the gain found here is theirs.
+# and the force with $r$, each relative to its output's passive RMS (the grid is in
+# those relative weights, so it serves any vehicle). `search_lqr_weights` scores each
+# candidate by the stationary RMS values on the class C road at 10 m/s (a Lyapunov
+# equation, no simulation): the mean of the three RMS ratios to the passive
+# suspension, each at most 0.99, subject to the paper's 3-sigma bounds (travel, tire
+# grip, the actuator's force authority), to stability margins at the actuator input
+# (6 dB gain, 45 deg phase, 5 ms delay) and to a last gain crossover the force loop
+# can follow. `tuned_lqr` runs it as the designs of 2.3 do, so the gain found here is
+# theirs (`docs/design-rules.md` gives every rule).
 
 # %%
 vehicle = VehicleParams.paper()
 linear = quarter_car(vehicle).linearize()
-bounds = RMSBounds.paper(vehicle)  # 3 sigma: travel, static wheel load, 86 kN
-search = search_lqr_weights(linear, roughness="C", speed=SPEED, bounds=bounds)
+limit = force_limit(vehicle, ActuatorParams.paper())  # 86.2 kN either way
+ceiling = hydraulic_mode(vehicle, ActuatorParams.paper()) / FORCE_LOOP_CROSSOVER_RATIO
+search, _ = tuned_lqr(vehicle, "C", SPEED, limit, ceiling)
+bounds = RMSBounds.paper(vehicle, force_authority=limit)  # 3 sigma: travel, wheel load, force
 K_lqr = search.K
 print(search.summary())
 print("K =", np.array2string(K_lqr.ravel(), precision=4), "(u = -K x, N per state unit)")
@@ -123,8 +136,8 @@ title = ax_m.set_title(f"LQR loop at the actuator input: PM {lqr_margins.phase_m
 #
 # `build_design` puts a plant and a controller together. Every active design
 # commands the force increment about the static load, clipped at the
-# cylinder's authority, and an inner force loop (27) with $k_p = 300$ 1/s
-# makes the valve-controlled cylinder follow it:
+# cylinder's authority, and an inner force loop (27), its gain $k_p$ the coupled
+# hydraulic mode (296 1/s for the truck), makes the valve-controlled cylinder follow it:
 #
 # * **LQR**: full-state feedback with the tuned weights;
 # * **LQG**: the same gain on a discrete Kalman filter's estimate from the
@@ -223,3 +236,26 @@ decline.rename_axis("decline vs PS [%]")
 # %%
 display(Image(filename=str(out_dir / "fig9b_bump.png")))
 display(Image(filename=str(out_dir / "fig8_speed_sweep.png")))
+
+# %% [markdown]
+# ## 2.6 The same designs on a passenger car
+#
+# The shipped car (`--vehicle car`: 400 kg / 40 kg, 20 kN/m, 1500 N s/m, 200 kN/m)
+# has no actuator table, so `build_design` sizes one for it, and every other number
+# (force limit, LQR weights, impedance, fuzzy-PID gains, washout) follows from the
+# car's own body and wheel modes, travel and static load. Here on the ideal-force car,
+# stationary RMS on the class C road at 15 m/s. The car's well-damped passive suspension
+# leaves little to gain on all three indicators at once: the trade-off itself is the
+# point (`docs/design-rules.md`).
+
+# %%
+car = load_vehicle("car").vehicle
+car_lin = quarter_car(car).linearize()
+car_passive = closed_loop_rms(car_lin, np.zeros((1, 4)), roughness="C", speed=15.0)
+car_table = {}
+for name in ("lqr", "lqg", "fpl"):
+    d = build_design(name, vehicle=car, speed=15.0, ideal_force=True)
+    rms = controller_rms(car_lin, d.margin_controller.linearize(), roughness="C", speed=15.0)
+    car_table[name.upper()] = {k: 100 * (1 - rms[k] / car_passive[k]) for k in rms_keys[:3]}
+print(*build_design("fpl", vehicle=car, speed=15.0, ideal_force=True).notes[:2], sep="\n")
+pd.DataFrame(car_table).rename_axis("reduction vs passive [%]")

@@ -6,7 +6,7 @@ The main API, one import away (as python-control does)::
 
     plant = so.quarter_car()                       # Table 4 truck, CasADi Functions
     road = so.iso8608_road("C", speed=10.0, duration=10.0, dt=1e-3, seed=0)
-    design = so.build_design("lqr", ideal_force=True)
+    design = so.build_design("lqr", ideal_force=True)  # or vehicle=so.load_vehicle("car").vehicle
     result = so.simulate(design.plant, design.controller, road, dt=design.dt)
     margins = so.loop_margins(design.margin_plant, design.margin_controller.linearize())
 
@@ -33,6 +33,7 @@ from .exceptions import (
 )
 from .models.coupled import hydraulic_quarter_car
 from .models.hydraulic.params import ActuatorParams
+from .models.hydraulic.sizing import check_actuator, size_actuator
 from .models.linear import LinearSystem
 from .models.plant import Plant
 from .models.quarter_car import quarter_car
@@ -42,7 +43,8 @@ from .road.measured import measured_road
 from .road.profile import RoadProfile, bump_road, flat_road
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
-from .studies.designs import Design, build_design, design_names
+from .studies.design_file import DesignSpec, load_vehicle
+from .studies.designs import Design, DesignWarning, build_design, design_names
 from .synthesis.closed_loop import discrete_closed_loop, loop_transfer
 from .synthesis.covariance import closed_loop_rms, controller_rms
 from .synthesis.h2 import RMSBounds, h2_state_feedback, pareto_front
@@ -62,6 +64,9 @@ __all__ = [
     "LinearSystem",
     "quarter_car",
     "hydraulic_quarter_car",
+    "size_actuator",
+    "check_actuator",
+    "load_vehicle",
     # roads
     "RoadProfile",
     "iso8608_road",
@@ -104,6 +109,8 @@ __all__ = [
     "simulate",
     "SimulationResult",
     "Design",
+    "DesignSpec",
+    "DesignWarning",
     "build_design",
     "design_names",
     # errors
