@@ -51,6 +51,7 @@ __all__ = [
     "DERIVATIVE_FILTER_RATIO",
     "FORCE_LOOP_CROSSOVER_RATIO",
     "LQR_MAX_RATIO",
+    "RELAXED_BOUND_FACTOR",
     "lqr_bounds",
     "force_limit",
     "wheel_mode_hz",
@@ -105,6 +106,13 @@ the paper's goal, all three reduced, with 1 % to spare so that the LQG and FPL b
 the LQR keep the reduction. A vehicle whose passive suspension no gain on the grid beats
 in all three (a heavily damped one) gets the body acceleration alone below it, the other
 two within their bounds, and a note saying so (:func:`tuned_lqr`)."""
+
+RELAXED_BOUND_FACTOR = 1.05
+"""Stage 3 of :func:`tuned_lqr`: how far above passive a travel or tire-load RMS may rise
+where the passive car already breaks the paper's 3-sigma bound (-). On such a vehicle
+(a stiff tire, say) even the H2 optimum gains under 2 % of body acceleration with the
+tire load held at passive; 5 % more tire load, where the tire already leaves the road
+some of the time, buys a body acceleration below passive."""
 
 FORCE_LOOP_CROSSOVER_RATIO = 1.5
 """Least ratio of the force loop's bandwidth ``k_p`` to the outer loop's last gain
@@ -272,9 +280,10 @@ def tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float, limit: floa
        ``limit`` (:func:`lqr_bounds`);
     2. the same with the bounds the passive car already exceeds relaxed to its
        RMS;
-    3. the body acceleration alone below passive, within the relaxed bounds
-       (a heavily damped vehicle, whose passive suspension no gain on the grid
-       beats in all three).
+    3. the body acceleration alone below passive, within the paper's bounds
+       where the passive car meets them and within :data:`RELAXED_BOUND_FACTOR`
+       times its RMS where it does not (a heavily damped vehicle, whose passive
+       suspension no gain on the grid beats in all three).
 
     Parameters
     ----------
@@ -310,15 +319,21 @@ def tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float, limit: floa
                     reasons)
         except InfeasibleDesignError:
             pass
-    found = search_lqr_weights(sys, bounds=relaxed, max_ratios={"body_accel": LQR_MAX_RATIO},
+    # stage 3: a bound the passive car already breaks may rise a little above passive
+    loose = dataclasses.replace(relaxed, **{
+        k: RELAXED_BOUND_FACTOR * getattr(relaxed, k)
+        for k in ("suspension_deflection", "dynamic_tire_load")
+        if getattr(relaxed, k) > getattr(paper, k)})
+    found = search_lqr_weights(sys, bounds=loose, max_ratios={"body_accel": LQR_MAX_RATIO},
                                **common)
     worse = [k for k in ("suspension_deflection", "dynamic_tire_load")
              if found.rms[k] > LQR_MAX_RATIO * found.passive_rms[k]]
     goal = ("no LQR weight on the grid reduces all three indicators against passive for this "
             "vehicle (its passive suspension is close to the best a state feedback does on "
             "all three); the search reduced the body acceleration, keeping "
-            + " and ".join(f"{k} ({found.rms[k] / found.passive_rms[k]:.3f} x passive)"
-                           for k in worse) + " within their bounds") if worse else ""
+            + " and ".join(f"{k} at {found.rms[k] / found.passive_rms[k]:.3f} x passive"
+                           for k in worse) + " within their bounds (the paper's, or "
+            f"{RELAXED_BOUND_FACTOR:g} x passive where passive breaks them)") if worse else ""
     return found, reasons + ((goal,) if goal else ())
 
 
