@@ -6,7 +6,7 @@ The main API, one import away (as python-control does)::
 
     plant = so.quarter_car()                       # Table 4 truck, CasADi Functions
     road = so.iso8608_road("C", speed=10.0, duration=10.0, dt=1e-3, seed=0)
-    design = so.build_design("lqr", ideal_force=True)
+    design = so.build_design("lqr", ideal_force=True)  # or vehicle=so.load_vehicle("car").vehicle
     result = so.simulate(design.plant, design.controller, road, dt=design.dt)
     margins = so.loop_margins(design.margin_plant, design.margin_controller.linearize())
 
@@ -35,6 +35,7 @@ from .exceptions import (
 )
 from .models.coupled import hydraulic_quarter_car
 from .models.hydraulic.params import ActuatorParams
+from .models.hydraulic.sizing import check_actuator, size_actuator
 from .models.linear import LinearSystem
 from .models.plant import Plant
 from .models.quarter_car import quarter_car
@@ -46,7 +47,8 @@ from .sim.batch import simulate_batch
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
 from .sim.steps import StepChoice, choose_step
-from .studies.designs import Design, build_design, design_names
+from .studies.design_file import DesignSpec, load_vehicle
+from .studies.designs import Design, DesignWarning, build_design, design_names
 from .synthesis.closed_loop import discrete_closed_loop, lifted_plant, loop_transfer
 from .synthesis.covariance import closed_loop_rms, controller_rms, sampled_closed_loop_rms
 from .synthesis.h2 import RMSBounds, h2_state_feedback, pareto_front
@@ -70,6 +72,9 @@ __all__ = [
     "LinearSystem",
     "quarter_car",
     "hydraulic_quarter_car",
+    "size_actuator",
+    "check_actuator",
+    "load_vehicle",
     # roads
     "RoadProfile",
     "iso8608_road",
@@ -122,6 +127,8 @@ __all__ = [
     "choose_step",
     "StepChoice",
     "Design",
+    "DesignSpec",
+    "DesignWarning",
     "build_design",
     "design_names",
     # errors

@@ -31,8 +31,14 @@ __all__ = [
     "DEFAULT_FORCE_AUTHORITY",
     "ParamsBase",
     "VehicleParams",
+    "SIZED",
+    "BUMP_STOP_STIFFNESS_RATIO",
+    "BUMP_STOP_DAMPING_RATIO",
+    "BUMP_STOP_ENGAGEMENT",
+    "size_bump_stops",
     "quantity",
     "describe",
+    "PARAMETER_TABLES",
     "load_toml",
     "write_toml",
 ]
@@ -226,14 +232,22 @@ class ParamsBase:
         return cls.from_dict(tables.get(cls.toml_table, {}))
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
+PARAMETER_TABLES = ("vehicle", "actuator", "impedance", "fuzzy_pid", "lqr_weights", "design")
+"""Tables a parameter or design file of the package may hold."""
+
+
+def load_toml(path: str | Path, *, tables: tuple[str, ...] = PARAMETER_TABLES) -> dict[str, Any]:
     """Read a parameter TOML file into ``{table: {key: value}}``.
 
     Parameters
     ----------
     path : str or Path
-        The file; its tables may be ``vehicle``, ``actuator``, ``impedance``
-        and ``fuzzy_pid``.
+        The file.
+    tables : tuple of str
+        The tables it may hold; any other is an error. Default
+        :data:`PARAMETER_TABLES`; a vehicle file passes ``("vehicle",
+        "actuator")``, so controller tables in it are refused rather than
+        ignored.
 
     Returns
     -------
@@ -274,12 +288,11 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path} is not valid TOML: {exc}") from None
-    known = {"vehicle", "actuator", "impedance", "fuzzy_pid"}
-    unknown = sorted(set(data) - known)
+    unknown = sorted(set(data) - set(tables))
     if unknown:
         raise ParameterError(
             f"{path}: unknown table(s) {', '.join(unknown)}; valid tables are: "
-            f"{', '.join(sorted(known))}"
+            f"{', '.join(sorted(tables))}"
         )
     return data
 
@@ -358,6 +371,57 @@ def describe(params: ParamsBase) -> str:
 _T4 = "paper, Table 4"
 
 
+class _Sized:
+    """Default of a field sized from the others when not given (see the field's source)."""
+
+    def __repr__(self) -> str:
+        return "SIZED"
+
+
+SIZED: Any = _Sized()
+"""Sentinel default: the field is sized from the vehicle (:func:`size_bump_stops`)."""
+
+BUMP_STOP_STIFFNESS_RATIO = 6.0
+"""Bump-stop stiffness over the suspension stiffness (-): a polyurethane jounce bumper."""
+
+BUMP_STOP_DAMPING_RATIO = 0.10
+"""Damping ratio of the stop mode (-): a polyurethane bumper's loss factor of 0.1-0.3."""
+
+BUMP_STOP_ENGAGEMENT = 5e-3
+"""Compression over which the stop's stiffness builds up (m)."""
+
+
+def size_bump_stops(sprung_mass: Any, unsprung_mass: Any,
+                    suspension_stiffness: Any) -> dict[str, float]:
+    """Bump stops sized for a vehicle: ``6 k_s``, damping ratio 0.10, 5 mm engagement.
+
+    Parameters
+    ----------
+    sprung_mass, unsprung_mass : float
+        m_s, m_u (kg).
+    suspension_stiffness : float
+        k_s (N/m).
+
+    Returns
+    -------
+    dict
+        ``bump_stop_stiffness`` (N/m), ``bump_stop_damping`` (N s/m),
+        ``bump_stop_engagement`` (m); empty if an input is not a positive number
+        (the field validation then names it).
+    """
+    try:
+        m_s, m_u, k_s = (float(v) for v in (sprung_mass, unsprung_mass, suspension_stiffness))
+    except (TypeError, ValueError):
+        return {}
+    if not all(math.isfinite(v) and v > 0 for v in (m_s, m_u, k_s)):
+        return {}
+    k_b = BUMP_STOP_STIFFNESS_RATIO * k_s
+    m_red = m_s * m_u / (m_s + m_u)
+    return {"bump_stop_stiffness": k_b,
+            "bump_stop_damping": 2.0 * BUMP_STOP_DAMPING_RATIO * math.sqrt(k_b * m_red),
+            "bump_stop_engagement": BUMP_STOP_ENGAGEMENT}
+
+
 @dataclasses.dataclass(frozen=True)
 class VehicleParams(ParamsBase):
     """One-sixth (quarter-car style) vehicle of the paper, Table 4, in SI units.
@@ -394,10 +458,11 @@ class VehicleParams(ParamsBase):
 
     Notes
     -----
-    The bump-stop defaults are sized for the paper's vehicle; scale them with
-    another vehicle (a stop of about 6 k_s with a damping ratio near 0.1 keeps
-    the same character), since the stop's mode must also be resolved by the
-    integration step.
+    Bump-stop fields not given are sized for the vehicle by the rule the
+    paper's defaults follow (:func:`size_bump_stops`): stiffness ``6 k_s``,
+    damping ratio 0.10 of the stop mode (the reduced mass
+    ``m_s m_u / (m_s + m_u)`` on the stop), engagement 5 mm: for Table 4's
+    vehicle 3.48e7 N/m and 2.43e4 N s/m.
     """
 
     toml_table: ClassVar[str] = "vehicle"
@@ -411,25 +476,34 @@ class VehicleParams(ParamsBase):
     travel_limit: float = quantity("m", "paper, section 3.2 assumption (2): +/-110 mm")
     bump_stop_stiffness: float = quantity(
         "N/m",
-        "documented default, 3.5e7 = 6 k_s: a polyurethane bumper several times stiffer than "
+        "sized from the vehicle when not given (size_bump_stops), 6 k_s (3.48e7 for Table 4): "
+        "a polyurethane bumper several times stiffer than "
         "the spring it backs up, sized to stop the body-wheel approach of the paper's bump "
         "(3.56 m/s on the reduced mass 425 kg: 2.69 kJ) within the 15 mm between the travel "
         "limit and the cylinder's end cap (it stores 2.76 kJ at 15 mm)",
-        default=3.5e7,
+        default=SIZED,
     )
     bump_stop_damping: float = quantity(
         "N s/m",
-        "documented default, 2.5e4: damping ratio 0.10 of the stop mode (425 kg on 3.5e7 N/m; "
+        "sized from the vehicle when not given (size_bump_stops): damping ratio 0.10 of the "
+        "stop mode (2.43e4 for Table 4: 425 kg on 3.48e7 N/m; "
         "restitution about 0.73), a polyurethane bumper's loss factor of 0.1-0.3",
         strict=False,
-        default=2.5e4,
+        default=SIZED,
     )
     bump_stop_engagement: float = quantity(
         "m",
         "documented default, 5 mm: the stiffness builds up over the first third of the 15 mm "
         "cushion, as a bumper's contact area grows when it is compressed",
-        default=5e-3,
+        default=SIZED,
     )
+
+    def __post_init__(self) -> None:
+        sized = size_bump_stops(self.sprung_mass, self.unsprung_mass, self.suspension_stiffness)
+        for name, value in sized.items():
+            if getattr(self, name) is SIZED:
+                object.__setattr__(self, name, value)
+        super().__post_init__()
 
     @classmethod
     def paper(cls) -> VehicleParams:
@@ -442,9 +516,6 @@ class VehicleParams(ParamsBase):
             tire_stiffness=1.96e6,
             tire_damping=7.0e3,
             travel_limit=0.110,
-            bump_stop_stiffness=3.5e7,
-            bump_stop_damping=2.5e4,
-            bump_stop_engagement=5e-3,
         )
 
     @classmethod

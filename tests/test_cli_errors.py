@@ -16,7 +16,12 @@ from pathlib import Path
 
 import pytest
 
+from suspension_ocp import VehicleParams
 from suspension_ocp.cli import main
+
+# The required keys of a [vehicle] table, at the paper's values (bump stops left to the rule).
+PAPER_VEHICLE = {k: v for k, v in VehicleParams.paper().to_dict().items()
+                 if not k.startswith("bump_stop")}
 
 
 @pytest.fixture(scope="module")
@@ -30,15 +35,22 @@ def files(tmp_path_factory):
         path.write_bytes(text) if binary else path.write_text(text, encoding="utf-8")
         f[name] = str(path)
 
-    put("neg.toml", "[vehicle]\nsprung_mass = -5.0\n")
-    put("text.toml", "[vehicle]\nsprung_mass = \"heavy\"\n")
-    put("bool.toml", "[vehicle]\nsprung_mass = true\n")
-    put("nan.toml", "[vehicle]\ntravel_limit = nan\n")
+    def vehicle(**change):
+        # A complete [vehicle] table (the paper's required keys) with some changed.
+        table = {k: repr(v) for k, v in PAPER_VEHICLE.items()}
+        table.update(change)
+        return "[vehicle]\n" + "".join(f"{k} = {v}\n" for k, v in table.items())
+
+    put("neg.toml", vehicle(sprung_mass="-5.0"))
+    put("text.toml", vehicle(sprung_mass='"heavy"'))
+    put("bool.toml", vehicle(sprung_mass="true"))
+    put("nan.toml", vehicle(travel_limit="nan"))
     put("syntax.toml", "[vehicle\n")
     put("table.toml", "[wheels]\nx = 1\n")
-    put("key.toml", "[vehicle]\nspring_mass = 1.0\n")
-    put("latin1.toml", "# Fahrzeug \xfcber\n[vehicle]\n".encode("latin-1"), binary=True)
-    put("stiff_tire.toml", "[vehicle]\ntire_stiffness = 1e12\n")
+    put("key.toml", vehicle(spring_mass="1.0"))
+    put("partial.toml", "[vehicle]\nsprung_mass = 500.0\n")
+    put("latin1.toml", ("# Fahrzeug \xfcber\n" + vehicle()).encode("latin-1"), binary=True)
+    put("stiff_tire.toml", vehicle(tire_stiffness="1e12"))
     put("good.csv", "distance,height\n0,0\n5,0.01\n10,0\n")
     put("underscore.csv", "0,0\n1,1_000\n2,0\n")
     put("typo_first.csv", "0,0.O1\n1,0\n2,0\n")
@@ -108,14 +120,15 @@ CASES = [
     ("unknown name", "simulate --tire soft", "--tire"),
     ("unknown name", "simulate --spede 10", "--spede"),
     ("unknown name", "simulate --sensor-noise bodyaccel=0.1", "bodyaccel"),
-    ("unknown name", "margins --road bump", "--road"),
+    ("unknown name", "margins --road file:x.csv", "--road"),
     ("unknown name", "tune --road file:x.csv", "--road"),
-    ("unknown name", "export --road bump", "--road"),
+    ("unknown name", "export --road iso-z", "--road"),
     ("unknown name", "export --controller mpc", "--controller"),
     ("unknown name", "frobnicate", "frobnicate"),
     ("unknown name", "", "COMMAND"),
     ("unknown name", "simulate --vehicle {table.toml}", "unknown table"),
     ("unknown name", "simulate --vehicle {key.toml}", "spring_mass"),
+    ("input file", "simulate --vehicle {partial.toml}", "missing key(s) unsprung_mass"),
     # --- conflicting, inapplicable or malformed options (nothing ignored silently)
     ("conflict", "simulate --road bump --road-file {good.csv}", "--road"),
     ("conflict", "bound --road iso-c --road-file {good.csv}", "--road"),
@@ -226,9 +239,9 @@ def test_every_class_of_bad_input_is_tried_on_several_commands():
 
 
 def test_help_shows_every_option_with_help_text_and_its_default(capsys):
-    from suspension_ocp.cli import _build_parser
+    from suspension_ocp.cli import build_parser
 
-    parser = _build_parser()
+    parser = build_parser()
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
     for name, p in sub.choices.items():
         for action in p._actions:
@@ -239,7 +252,7 @@ def test_help_shows_every_option_with_help_text_and_its_default(capsys):
                 assert f"(default: {action.default})" in " ".join(text.split()), (
                     name, action.dest)
     assert main(["simulate", "--help"]) == 0
-    assert "(default: passive)" in " ".join(capsys.readouterr().out.split())
+    assert "default passive" in " ".join(capsys.readouterr().out.split())
 
 
 def test_save_without_npz_suffix_writes_nothing_and_a_good_run_writes_exactly_it(capsys,

@@ -42,12 +42,16 @@ LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
     (6, ("control.*",)),
     (7, ("sim.*",)),
     (8, ("studies.*",)),
-    (9, ("cli", "export", "testing", "__main__", "__init__")),
+    (9, ("cli.*", "export", "testing", "__main__", "__init__")),
 )
 # Exact names in the table that need not exist (yet): another engineer is adding them.
 OPTIONAL_MODULES = frozenset({"progress"})
 # Same-layer imports across package folders that are allowed: (importer, target).
-SAME_LAYER_ALLOWED: frozenset[tuple[str, str]] = frozenset()
+# The interface layer's entry points: `python -m` runs the CLI, whose export
+# command writes what the export module generates.
+SAME_LAYER_ALLOWED: frozenset[tuple[str, str]] = frozenset(
+    {("__main__", "cli.__init__"), ("cli.cmd_export", "export")}
+)
 
 # Known offenders, being fixed: each entry (importer, target) lists the file and
 # what it reaches. The lead engineer empties this list as the fixes land; an
@@ -59,7 +63,7 @@ KNOWN_OFFENDERS: frozenset[tuple[str, str]] = frozenset(
 
 MAX_LINES = 800
 # Files over MAX_LINES being split by other engineers: remove each as it lands.
-KNOWN_LONG_FILES: frozenset[str] = frozenset({"cli.py"})  # split after the CLI merges
+KNOWN_LONG_FILES: frozenset[str] = frozenset()
 
 
 def _module_name(path: Path) -> str:
@@ -359,7 +363,7 @@ def _is_module_or_init(name: str) -> bool:
         ("models/x.py", "from . import plant\n", ("models.plant", None)),
         ("sim/x.py", "from .. import __version__\n", ("__init__", "__version__")),
         ("synthesis/x.py", "from .margins import _private\n", ("synthesis.margins", "_private")),
-        ("cli.py", "import importlib\nimportlib.import_module('suspension_ocp.road')\n",
+        ("cli/common.py", "import importlib\nimportlib.import_module('suspension_ocp.road')\n",
          ("road.__init__", None)),
     ],
 )
@@ -381,7 +385,7 @@ def test_the_layer_table_orders_the_known_cases():
     assert layer_of("exceptions") < layer_of("labels") < layer_of("metrics")
     assert layer_of("params") < layer_of("models.hydraulic") < layer_of("synthesis.lqr")
     assert layer_of("synthesis.lqr") < layer_of("control.base") < layer_of("sim.simulate")
-    assert layer_of("sim.simulate") < layer_of("studies.paper") < layer_of("cli")
+    assert layer_of("sim.simulate") < layer_of("studies.paper") < layer_of("cli.common")
     assert layer_of("models.hydraulic.chamber") == layer_of("models.coupled")
     assert layer_of("brand_new_module") is None
     assert folder_of("models.hydraulic.chamber") == folder_of("models.plant") == "models"
@@ -396,8 +400,8 @@ def test_the_rules_flag_known_cases_and_pass_legal_ones():
     assert "higher layer" in rule("synthesis.lqr", "control.base", "Controller")[0]
     assert "higher layer" in rule("exceptions", "labels", "strip_unit")[0]
     assert "private" in rule("synthesis.tuning", "synthesis.margins", "_controller_matrices")[0]
-    assert "__all__" in rule("cli", "studies.paper", "INDICATORS")[0]
-    assert "not in the layer table" in rule("cli", "brand_new", None)[0]
+    assert "__all__" in rule("cli.common", "studies.paper", "INDICATORS")[0]
+    assert "not in the layer table" in rule("cli.common", "brand_new", None)[0]
     assert rule("models.plant", "labels", "strip_unit") is None
     assert rule("road.iso8608", "road.profile", "RoadProfile") is None  # same layer and folder
     assert rule("control.fpl", "control.base", "Controller") is None

@@ -218,7 +218,7 @@ def test_ideal_force_designs_are_stable_at_their_operating_point(vehicle):
         designs = [so.build_design(n, vehicle=vehicle, ideal_force=True)
                    for n in ("lqr", "lqg", "fpl")]
     except so.InfeasibleDesignError:
-        event("LQR weight search infeasible (see the xfail below)")
+        event("LQR weight search infeasible")
         assume(False)
         return
     for d in designs:
@@ -227,12 +227,11 @@ def test_ideal_force_designs_are_stable_at_their_operating_point(vehicle):
         assert radius < 1.0, (d.name, radius)
 
 
-@pytest.mark.xfail(strict=True, raises=so.InfeasibleDesignError, reason=(
-    "finding: the LQR weight grid (r <= 1e-6 1/N^2, fixed) has no point meeting both the "
-    "RMS bounds and the 5 ms delay-margin floor for some plausible vehicles (a light body "
-    "on a heavy wheel with a 19 Hz wheel mode: best delay margin 4.0 ms); the grid does "
-    "not scale with the vehicle"))
 def test_lqr_weight_search_covers_a_plausible_light_vehicle():
+    """A light body on a heavy wheel with a 19 Hz wheel mode: the absolute weight grid found
+    no point meeting the RMS bounds and the 5 ms delay floor (best 4.0 ms); the normalised
+    search (weights relative to the passive RMS) does, and its loop keeps the floor."""
     v = make_vehicle(2293.0, 0.173, 1.84, 19.0, 0.3, 0.0, 0.1)
     d = so.build_design("lqr", vehicle=dataclasses.replace(v), ideal_force=True)
-    assert d.margin_controller is not None
+    m = so.loop_margins(d.margin_plant, d.margin_controller.linearize())
+    assert m.closed_loop_stable and m.delay_margin_ms >= 5.0 and m.phase_margin_deg >= 45.0

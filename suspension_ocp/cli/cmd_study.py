@@ -1,0 +1,110 @@
+"""``suspension-ocp bound`` and ``suspension-ocp reproduce``: the optimum and the paper's study."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..outputs import check_output_dir
+from .common import (
+    actuator,
+    add_road,
+    add_vehicle,
+    check_memory,
+    count,
+    design_spec,
+    make_road,
+    road_for,
+    vehicle,
+    vehicle_label,
+)
+
+__all__ = ["register", "run_bound", "run_reproduce"]
+
+
+def register(sub: Any) -> None:
+    """Add the ``bound`` and ``reproduce`` commands.
+
+    Parameters
+    ----------
+    sub : argparse subparsers
+        The subcommand registry.
+    """
+    bnd = sub.add_parser("bound", help="full-preview optimal bound on a road record, and "
+                                       "each design's distance from it",
+                         description="The full-preview optimal bound on one road record and "
+                                     "each design's score against it.")
+    add_road(bnd, "record length")
+    add_vehicle(bnd)
+    bnd.set_defaults(func=run_bound)
+
+    rep = sub.add_parser("reproduce", help="run the paper's study and write results/",
+                         description="Run the paper's study and write its tables and figures.")
+    rep.add_argument("--out", default="results", metavar="DIR",
+                     help="output folder (replaced as a whole if written by reproduce before)")
+    rep.add_argument("--fast", action="store_true", help="short records (for CI smoke runs)")
+    rep.add_argument("--jobs", type=count, default=1,
+                     help="worker processes for the runs (1: this process); the files do not "
+                          "depend on it")
+    add_vehicle(rep)
+    rep.set_defaults(func=run_reproduce)
+
+
+def _source(args: argparse.Namespace) -> dict[str, Any]:
+    spec = design_spec(args)
+    return dict(design=spec, vehicle=None if spec is not None else vehicle(args),
+                actuator=None if spec is not None else actuator(args))
+
+
+def run_bound(args: argparse.Namespace) -> int:
+    """Run ``bound``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
+    from ..studies.paper import LABELS, design_scores
+
+    speed = 10.0 if args.speed is None else args.speed
+    road_name, seed, road_dt, duration = road_for(args, sim_dt=1e-3)
+    if duration is not None:
+        # the road, and the NLP: 16 kB per 1 ms step, the marginal peak RSS of
+        # `bound --duration 5` (238 MB) against `--duration 20` (476 MB)
+        check_memory(duration / road_dt * 24.0 + duration / 1e-3 * 16e3,
+                     f"a {duration:g} s optimal bound")
+    road = make_road(args, road_name, seed, road_dt, duration, speed=speed)
+    bound, scores = design_scores(road, duration=road.duration, **_source(args))
+    print(f"optimal bound on {road_name} at {speed:g} m/s, {bound.time[-1] + 1e-3:g} s "
+          f"(IPOPT {bound.status}, {bound.solve_time:.1f} s); objective: mean of "
+          f"mean(x^2)/RMS_passive^2 over accel, deflection, tire load; vehicle "
+          f"{vehicle_label(args)}")
+    print(f"  {'bound':<8} {bound.objective:.4f}")
+    for name, score in scores.items():
+        print(f"  {LABELS.get(name, name):<8} {score:.4f}  ({score / bound.objective:.2f} x bound)")
+    return 0
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    """Run ``reproduce``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
+    from ..studies.paper import STUDY_WRITER, run_paper_study
+
+    out = check_output_dir("--out", args.out, command=STUDY_WRITER)
+    run_paper_study(out, fast=args.fast, progress=True, jobs=args.jobs, **_source(args))
+    return 0
