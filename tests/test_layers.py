@@ -35,7 +35,7 @@ ROOT = Path(importlib.util.find_spec(PACKAGE).origin).resolve().parent
 LAYERS: tuple[tuple[int, tuple[str, ...]], ...] = (
     (0, ("exceptions", "version")),
     (1, ("validation", "labels", "outputs")),
-    (2, ("metrics", "plotting", "progress", "comfort.*")),
+    (2, ("metrics", "plotting.*", "progress", "comfort.*")),
     (3, ("params", "road.*")),
     (4, ("models.*",)),
     (5, ("synthesis.*",)),

@@ -1,4 +1,4 @@
-"""All figures of suspension_ocp. The library never calls ``plt.show()``.
+"""Time-domain and study figures: time series, roads, bars, speed sweeps, Pareto fronts.
 
 Functions return the matplotlib ``Figure`` they drew on, so notebooks show it
 and scripts save it.
@@ -13,7 +13,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .labels import is_force_demand
+from ..labels import is_force_demand
 
 __all__ = [
     "plot_pareto",
@@ -243,7 +243,7 @@ def save_figure(fig: Any, path: str | Path, *, dpi: int = 120) -> Path:
 
 
 def _force_demand_label(result: Any) -> str:
-    from .exceptions import SimulationError
+    from ..exceptions import SimulationError
 
     names = [n for n in result.aux_names if is_force_demand(n)]
     if not names:
