@@ -10,7 +10,7 @@ PYTEST_WORKERS ?= 2
 export OMP_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: reproduce test test-slow test-notebooks bench lint clean
+.PHONY: reproduce test test-slow test-notebooks notebooks bench lint clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +36,10 @@ test-slow: $(VENV)/.installed-test
 
 test-notebooks: $(VENV)/.installed-test
 	$(PY) -m pytest -m notebooks -q || [ $$? -eq 5 ]
+
+# JupyterLab on the notebooks (the `notebooks` extra).
+notebooks: $(VENV)/.installed-test
+	$(VENV)/bin/jupyter lab notebooks/
 
 bench: $(VENV)/.installed-test
 	$(PY) benchmarks/closed_loop.py

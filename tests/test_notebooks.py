@@ -30,6 +30,10 @@ pytestmark = pytest.mark.notebooks
 NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
 NB1 = "01_plant_and_actuator"
 NB2 = "02_controllers_and_study"
+NB3 = "03_your_own_vehicle"
+NB4 = "04_tuning_your_weights"
+NB5 = "05_robustness"
+NB6 = "06_optimal_bound_and_preview"
 CELL_TIMEOUT_S = 300  # per cell; the whole of notebook 2 takes ~30 s on 2 cores
 
 # Table 4 of the paper, read in SI units (docs: the "kN/m" stiffnesses are N/m).
@@ -70,6 +74,20 @@ print(_json.dumps({
                       for name, m in by_ctrl.items()}
                for road, by_ctrl in study["table5"].items()},
     "table5_md": table5_md,
+}))
+""",
+    NB3: """
+import json as _json, sys as _sys
+_cl = designs["lqr"].closed_loop("velocity")
+print(_json.dumps({
+    "executable": _sys.executable, "prefix": _sys.prefix, "fast": FAST,
+    "vehicle": van.to_dict(),
+    "f_hz": f_hz.tolist(),
+    "passive_accel": np.abs(responses["passive"]["body_accel [m/s^2]"]).tolist(),
+    "lqr_accel": [[z.real, z.imag] for z in responses["lqr"]["body_accel [m/s^2]"]],
+    "lqr_loop": {"A": _cl.A.tolist(), "E": _cl.E.tolist(), "period": _cl.period,
+                 "C": _cl.C[[_cl.output_index("body_accel")]].tolist(),
+                 "F": _cl.F[[_cl.output_index("body_accel")]].tolist()},
 }))
 """,
 }
@@ -286,3 +304,43 @@ def test_study_notebook_shows_table5(executed):
     for label, name in (("PS", "passive"), ("LQR", "lqr"), ("FPL", "fpl")):
         row = next(line for line in md.splitlines() if line.startswith(f"| {label} |"))
         assert f"{table['iso-c'][name]['rms_body_accel']:.4g}" in row
+
+
+# ------------------------------------------------------------------ notebooks 3 to 6
+
+
+@pytest.mark.parametrize(("name", "min_figures"), [(NB3, 2)])
+def test_design_notebooks_run_on_this_interpreter(executed, name, min_figures):
+    nb, probe = executed(name)
+    assert not [o for o in _outputs(nb) if o.output_type == "error"]
+    assert probe["executable"] == sys.executable
+    assert probe["fast"] is True
+    assert _figure_count(nb) >= min_figures
+
+
+def test_own_vehicle_notebook_passive_transmissibility_matches_the_closed_form(executed):
+    _, probe = executed(NB3)
+    v = probe["vehicle"]
+    ms, mu, ks, cs, kt = (v[k] for k in ("sprung_mass", "unsprung_mass", "suspension_stiffness",
+                                          "suspension_damping", "tire_stiffness"))
+    assert v["tire_damping"] == 0.0
+    s = 2j * np.pi * np.asarray(probe["f_hz"])
+    # z_s / z_r of the two-mass car, from its equations of motion (c_t = 0).
+    body = kt * (cs * s + ks) / ((ms * s**2 + cs * s + ks) * (mu * s**2 + cs * s + ks + kt)
+                                 - (cs * s + ks) ** 2)
+    # Both are exact: only double-precision round-off separates them.
+    np.testing.assert_allclose(probe["passive_accel"], np.abs(s**2 * body), rtol=1e-8)
+
+
+def test_own_vehicle_notebook_lqr_transmissibility_matches_python_control(executed):
+    control = pytest.importorskip("control")
+    _, probe = executed(NB3)
+    loop = probe["lqr_loop"]
+    sys_d = control.ss(np.asarray(loop["A"]), np.asarray(loop["E"]), np.asarray(loop["C"]),
+                       np.asarray(loop["F"]), loop["period"])
+    w = 2 * np.pi * np.asarray(probe["f_hz"])
+    resp = control.frequency_response(sys_d, w)
+    # Per m/s of held road velocity; per m of road height it is j omega times that.
+    expected = 1j * w * np.asarray(resp.complex).ravel()
+    got = np.array([complex(re, im) for re, im in probe["lqr_accel"]])
+    np.testing.assert_allclose(got, expected, rtol=1e-8)
