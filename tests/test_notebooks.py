@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +89,19 @@ print(_json.dumps({
     "lqr_loop": {"A": _cl.A.tolist(), "E": _cl.E.tolist(), "period": _cl.period,
                  "C": _cl.C[[_cl.output_index("body_accel")]].tolist(),
                  "F": _cl.F[[_cl.output_index("body_accel")]].tolist()},
+}))
+""",
+    NB4: """
+import json as _json, sys as _sys
+print(_json.dumps({
+    "executable": _sys.executable, "prefix": _sys.prefix, "fast": FAST,
+    "period": PERIOD,
+    "margin_designs": {
+        label: {"K": K.ravel().tolist(), "phase_margin_deg": m.phase_margin_deg,
+                "gain_margin_upper_db": m.gain_margin_upper_db}
+        for label, K, m in (("h2", h2.K, h2_margins), ("floored", floored.K, floored.margins))},
+    "reloaded_weights": again.spec.weights,
+    "K_reloaded": K_again.ravel().tolist(),
 }))
 """,
 }
@@ -309,7 +323,7 @@ def test_study_notebook_shows_table5(executed):
 # ------------------------------------------------------------------ notebooks 3 to 6
 
 
-@pytest.mark.parametrize(("name", "min_figures"), [(NB3, 2)])
+@pytest.mark.parametrize(("name", "min_figures"), [(NB3, 2), (NB4, 3)])
 def test_design_notebooks_run_on_this_interpreter(executed, name, min_figures):
     nb, probe = executed(name)
     assert not [o for o in _outputs(nb) if o.output_type == "error"]
@@ -344,3 +358,54 @@ def test_own_vehicle_notebook_lqr_transmissibility_matches_python_control(execut
     expected = 1j * w * np.asarray(resp.complex).ravel()
     got = np.array([complex(re, im) for re, im in probe["lqr_accel"]])
     np.testing.assert_allclose(got, expected, rtol=1e-8)
+
+
+def _sampled_car(period):
+    """Table 4's car, force held over ``period`` (ZOH): (Ad, Bd) by scipy's expm."""
+    import scipy.linalg as sla
+
+    A, B = _quarter_car_matrices()
+    M = sla.expm(np.block([[A, B], [np.zeros((1, 5))]]) * period)
+    return M[:4, :4], M[:4, 4:]
+
+
+def test_weights_notebook_margins_match_independent_references(executed):
+    control = pytest.importorskip("control")
+    _, probe = executed(NB4)
+    T = probe["period"]
+    Ad, Bd = _sampled_car(T)
+    for label, d in probe["margin_designs"].items():
+        K = np.asarray(d["K"]).reshape(1, 4)
+        # Upper gain margin from the eigenvalues: the loop gain scaled by the margin is
+        # where the sampled closed loop leaves the unit disk (0.1 % either side). The H2
+        # design's crossing is at z = 1 (DC), which python-control's margins do not see.
+        g = 10 ** (d["gain_margin_upper_db"] / 20)
+        radius = [np.max(np.abs(np.linalg.eigvals(Ad - f * g * Bd @ K))) for f in (0.999, 1.001)]
+        assert radius[0] < 1.0 < radius[1], (label, radius)
+        # Phase margin at the gain crossover, python-control on L(z) = K (zI - Ad)^-1 Bd;
+        # it interpolates the crossover: 0.1 deg covers both methods.
+        loop = control.ss(Ad, Bd, K, np.zeros((1, 1)), T)
+        with warnings.catch_warnings():  # its note that it falls back to the FRD method
+            warnings.simplefilter("ignore", UserWarning)
+            _, pm, _, _, _, _ = control.stability_margins(loop, returnall=True)
+        assert abs(d["phase_margin_deg"] - np.min(np.abs(np.atleast_1d(pm)))) < 0.1, label
+    # The floor the notebook imposes: 6 dB up and 45 deg hold for the floored design.
+    floored = probe["margin_designs"]["floored"]
+    assert floored["gain_margin_upper_db"] >= 6.0 and floored["phase_margin_deg"] >= 45.0
+
+
+def test_weights_notebook_reloaded_design_is_the_lqr_of_its_weights(executed):
+    import scipy.linalg as sla
+
+    _, probe = executed(NB4)
+    A, B = _quarter_car_matrices()
+    w = probe["reloaded_weights"]
+    # The outputs (4) of (30): deflection, tire deflection, body accel, wheel velocity.
+    C = np.vstack([np.eye(4)[0], np.eye(4)[1], A[2], np.eye(4)[3]])
+    D = np.vstack([[0.0], [0.0], B[2], [0.0]])
+    rho = np.diag([w["q1"], w["q2"], w["q3"], w["q4"]])
+    Q, N, R = C.T @ rho @ C, C.T @ rho @ D, D.T @ rho @ D + w["r"]
+    P = sla.solve_continuous_are(A, B, Q, R, s=N)
+    K = np.linalg.solve(R, B.T @ P + N.T)
+    # scipy's Riccati solver on weights spanning 24 decades: 1e-6 relative.
+    np.testing.assert_allclose(probe["K_reloaded"], K.ravel(), rtol=1e-6)
