@@ -104,6 +104,16 @@ print(_json.dumps({
     "K_reloaded": K_again.ravel().tolist(),
 }))
 """,
+    NB5: """
+import json as _json, sys as _sys
+print(_json.dumps({
+    "executable": _sys.executable, "prefix": _sys.prefix, "fast": FAST,
+    "seed": SEED, "record": RECORD, "speed": SPEED,
+    "draws": draws.to_dict(orient="list"),
+    "passive_rms_body_accel": [r.metrics["rms_body_accel"] for r in passive_runs],
+    "passive_time": passive_runs[0].time.tolist(),
+}, default=int))
+""",
 }
 
 
@@ -323,7 +333,7 @@ def test_study_notebook_shows_table5(executed):
 # ------------------------------------------------------------------ notebooks 3 to 6
 
 
-@pytest.mark.parametrize(("name", "min_figures"), [(NB3, 2), (NB4, 3)])
+@pytest.mark.parametrize(("name", "min_figures"), [(NB3, 2), (NB4, 3), (NB5, 2)])
 def test_design_notebooks_run_on_this_interpreter(executed, name, min_figures):
     nb, probe = executed(name)
     assert not [o for o in _outputs(nb) if o.output_type == "error"]
@@ -409,3 +419,43 @@ def test_weights_notebook_reloaded_design_is_the_lqr_of_its_weights(executed):
     K = np.linalg.solve(R, B.T @ P + N.T)
     # scipy's Riccati solver on weights spanning 24 decades: 1e-6 relative.
     np.testing.assert_allclose(probe["K_reloaded"], K.ravel(), rtol=1e-6)
+
+
+def test_robustness_notebook_draws_and_passive_runs(executed):
+    import scipy.linalg as sla
+
+    from suspension_ocp.road import iso8608_road
+
+    _, probe = executed(NB5)
+    draws = probe["draws"]
+    n = len(draws["road_seed"])
+    # The draws the notebook describes, regenerated with numpy alone.
+    rng = np.random.default_rng(probe["seed"])
+    expected = {"sprung_mass_factor": rng.uniform(0.7, 1.3, n),
+                "tire_stiffness_factor": rng.uniform(0.8, 1.2, n),
+                "bulk_modulus_factor": rng.uniform(0.6, 1.0, n),
+                "valve_time_constant_factor": rng.uniform(1.0, 2.0, n)}
+    for key, values in expected.items():
+        np.testing.assert_array_equal(draws[key], values)
+    # Each perturbed passive truck, integrated here from its equations of motion:
+    # the road is linear between its 1 ms samples, so its velocity is held and the
+    # zero-order-hold discretisation (scipy's expm) is exact.
+    T = 1e-3
+    t = np.asarray(probe["passive_time"])
+    for i in range(n):
+        ms, kt = M_S * draws["sprung_mass_factor"][i], K_T * draws["tire_stiffness_factor"][i]
+        A = np.array([[0.0, 0.0, 1.0, -1.0], [0.0, 0.0, 0.0, 1.0],
+                      [-K_S / ms, 0.0, -C_S / ms, C_S / ms],
+                      [K_S / M_U, -kt / M_U, C_S / M_U, -(C_S + C_T) / M_U]])
+        E = np.array([0.0, -1.0, 0.0, C_T / M_U])  # road velocity
+        M = sla.expm(np.block([[A, E[:, None]], [np.zeros((1, 5))]]) * T)
+        road = iso8608_road("C", speed=probe["speed"], duration=probe["record"], dt=T,
+                            seed=int(draws["road_seed"][i]))
+        v = np.diff(np.interp(np.append(t, t[-1] + T), road.time, road.height)) / T
+        x, accel = np.zeros(4), np.empty(t.size)
+        for k in range(t.size):
+            accel[k] = A[2] @ x
+            x = M[:4, :4] @ x + M[:4, 4] * v[k]
+        # Same samples and the same exact map: only round-off separates them.
+        assert math.isclose(probe["passive_rms_body_accel"][i], float(np.sqrt(np.mean(accel**2))),
+                            rel_tol=1e-6), i
