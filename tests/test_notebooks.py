@@ -114,6 +114,19 @@ print(_json.dumps({
     "passive_time": passive_runs[0].time.tolist(),
 }, default=int))
 """,
+    NB6: """
+import json as _json, sys as _sys
+print(_json.dumps({
+    "executable": _sys.executable, "prefix": _sys.prefix, "fast": FAST,
+    "seed": SEED, "record": RECORD, "speed": SPEED, "period": PERIOD,
+    "bound": bound.objective, "normalisers": bound.normalisers, "n": int(bound.time.size),
+    "peak_force": peak, "authority": authority,
+    "peak_travel": float(np.max(np.abs(bound.signals["suspension_deflection"]))),
+    "peak_tire_load": float(np.max(np.abs(bound.signals["dynamic_tire_load"]))),
+    "scores": scores,
+    "preview": {str(k): p["objective"] for k, p in preview.items()},
+}))
+""",
 }
 
 
@@ -333,7 +346,7 @@ def test_study_notebook_shows_table5(executed):
 # ------------------------------------------------------------------ notebooks 3 to 6
 
 
-@pytest.mark.parametrize(("name", "min_figures"), [(NB3, 2), (NB4, 3), (NB5, 2)])
+@pytest.mark.parametrize(("name", "min_figures"), [(NB3, 2), (NB4, 3), (NB5, 2), (NB6, 1)])
 def test_design_notebooks_run_on_this_interpreter(executed, name, min_figures):
     nb, probe = executed(name)
     assert not [o for o in _outputs(nb) if o.output_type == "error"]
@@ -459,3 +472,50 @@ def test_robustness_notebook_draws_and_passive_runs(executed):
         # Same samples and the same exact map: only round-off separates them.
         assert math.isclose(probe["passive_rms_body_accel"][i], float(np.sqrt(np.mean(accel**2))),
                             rel_tol=1e-6), i
+
+
+def test_bound_notebook_bound_is_the_least_squares_optimum(executed):
+    import scipy.linalg as sla
+
+    from suspension_ocp.road import iso8608_road
+
+    _, probe = executed(NB6)
+    # On this record no constraint is active (force, travel, tire contact), so the
+    # bound is the unconstrained optimum: a linear least-squares problem in the
+    # force samples, solved here with numpy on Table 4's car discretised by scipy.
+    assert probe["peak_force"] < 0.9 * probe["authority"]
+    assert probe["peak_travel"] < 0.9 * 0.11
+    assert probe["peak_tire_load"] < 0.9 * (M_S + M_U) * 9.81
+    T, n = probe["period"], probe["n"]
+    A, B = _quarter_car_matrices()
+    E = np.array([0.0, -1.0, 0.0, C_T / M_U])  # road velocity
+    M = sla.expm(np.block([[A, B, E[:, None]], [np.zeros((2, 6))]]) * T)
+    Ad, bu, bv = M[:4, :4], M[:4, 4], M[:4, 5]
+    # Signals: body acceleration, deflection, tire load (its sign does not matter here).
+    C = np.vstack([A[2], np.eye(4)[0], [0.0, -K_T, 0.0, -C_T]])
+    D, F = np.array([B[2, 0], 0.0, 0.0]), np.array([0.0, 0.0, C_T])
+    road = iso8608_road("C", speed=probe["speed"], duration=probe["record"], dt=T,
+                        seed=probe["seed"])
+    t = np.arange(n + 1) * T
+    v = np.diff(np.interp(t, road.time, road.height)) / T
+    x, free = np.zeros(4), np.empty((3, n))  # the passive response (u = 0)
+    markov, h = np.empty((3, n)), bu.copy()
+    markov[:, 0] = D
+    for k in range(n):
+        free[:, k] = C @ x + F * v[k]
+        x = Ad @ x + bv * v[k]
+        if k + 1 < n:
+            markov[:, k + 1] = C @ h
+            h = Ad @ h
+    normalisers = np.sqrt(np.mean(free**2, axis=1))
+    np.testing.assert_allclose(
+        normalisers, [probe["normalisers"][k] for k in ("body_accel", "suspension_deflection",
+                                                        "dynamic_tire_load")], rtol=1e-6)
+    rows = [sla.toeplitz(markov[i], np.zeros(n)) / normalisers[i] for i in range(3)]
+    G, y0 = np.vstack(rows), np.concatenate([free[i] / normalisers[i] for i in range(3)])
+    u, *_ = np.linalg.lstsq(G, -y0, rcond=None)
+    optimum = float(np.sum((G @ u + y0) ** 2) / (3 * n))
+    # IPOPT stops at tol 1e-10 on a convex QP: 1e-6 relative is ample.
+    assert math.isclose(probe["bound"], optimum, rel_tol=1e-6), (probe["bound"], optimum)
+    for name, score in {**probe["scores"], **probe["preview"]}.items():
+        assert score >= optimum * (1 - 1e-6), name
