@@ -89,7 +89,7 @@ pd.DataFrame({"value": van.to_dict()}).rename_axis("van (SI)")
 # %% [markdown]
 # Its body and wheel modes from the linearised quarter car. The uncoupled
 # estimates $\sqrt{k_s k_t / ((k_s + k_t) m_s)}$ and $\sqrt{(k_s + k_t)/m_u}$ are
-# close: a car-like 1.3 Hz body and a 12 Hz wheel hop.
+# close: a car-like 1.2 Hz body and a 12 Hz wheel hop.
 
 # %%
 van_lin = so.quarter_car(van).linearize()

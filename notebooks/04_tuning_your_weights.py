@@ -81,14 +81,21 @@ assert np.all(np.linalg.eigvals(lin.A - lin.B @ h2.K).real < 0)
 #
 # The H2 optimum spends the whole force budget (the force bound is active) and
 # nothing else restrains its gain: at the actuator input, sampled at 1 ms, its
-# margins are thin. The floor of the CI margin gate, `MarginFloor()`, asks
-# for 6 dB of gain either way, 45 deg of phase and 5 ms of delay.
+# margins are thin. Its gain on the suspension deflection, about
+# $-4.8 \cdot 10^6$ N/m, is a negative spring that cancels most of the steel
+# spring $k_s = 5.8 \cdot 10^6$ N/m: the static loop gain is
+# $L(0) \approx -0.83$, so 1.6 dB more gain and the body sags away (a real pole
+# through $z = 1$). The floor of the CI margin gate, `MarginFloor()`, asks for
+# 6 dB of gain either way, 45 deg of phase and 5 ms of delay.
 
 # %%
 floor = so.MarginFloor()
 h2_margins = so.loop_margins(lin, h2.K, period=PERIOD)
 print(h2_margins.summary())
 print("below the floor:", "; ".join(floor.violations(h2_margins)) or "nothing")
+L0 = (h2.K @ np.linalg.solve(-lin.A, lin.B))[0, 0]  # static loop gain K (-A)^-1 B
+print(f"L(0) = {L0:.3f}: the deflection gain cancels "
+      f"{-h2.K[0, 0] / truck.suspension_stiffness:.0%} of k_s")
 
 # %% [markdown]
 # ## 4.3 A design that meets the floor
@@ -111,8 +118,8 @@ print(f"the floor costs {100 * cost:.1f} % of RMS body acceleration")
 
 # %% [markdown]
 # The disk in the S-plane, and both designs' sensitivity $S(e^{j\omega T})$
-# from 0.1 rad/s to the Nyquist frequency: the H2 design leaves the disk near
-# the wheel hop, the floored one stays inside.
+# from 0.1 rad/s to the Nyquist frequency: the H2 design leaves the disk at low
+# frequency ($|S(0)| = 1/|1 + L(0)| \approx 6$), the floored one stays inside.
 
 # %%
 disk = floor.sensitivity_disk()
@@ -147,7 +154,7 @@ ax.set_xlabel("Re S")
 ax.set_ylabel("Im S")
 ax.grid(True, alpha=0.3)
 ax.legend(fontsize="small", loc="upper left")
-title = ax.set_title("input sensitivity S(e^{j w T}), 0.1 rad/s to Nyquist")
+title = ax.set_title(r"input sensitivity $S(e^{j\omega T})$, 0.1 rad/s to Nyquist")
 
 # %% [markdown]
 # ## 4.4 Pareto fronts: comfort against grip
@@ -179,12 +186,11 @@ assert len(paired) >= 2 and np.all(paired[:, 1] >= 0.99 * paired[:, 0]), paired
 fig, ax = plt.subplots(figsize=(7, 4.5), layout="constrained")
 for front, label, style in ((free, "H2, no floor", "o-"), (safe, "H2 with the floor", "s-")):
     ax.plot(front.rms_dynamic_tire_load / 1e3, front.rms_body_accel, style, label=label)
-ax.plot(h2.passive_rms["dynamic_tire_load"] / 1e3, h2.passive_rms["body_accel"], "k^",
-        label="passive")
+ax.plot([], [], " ", label=f"passive: {h2.passive_rms['body_accel']:.2f} m/s$^2$, "
+        f"{h2.passive_rms['dynamic_tire_load'] / 1e3:.1f} kN (off the axes)")
 ax.set_xlabel("RMS dynamic tire load [kN]")
 ax.set_ylabel("RMS body acceleration [m/s$^2$]")
-ax.set_yscale("log")
-ax.grid(True, which="both", alpha=0.3)
+ax.grid(True, alpha=0.3)
 ax.legend(fontsize="small")
 title = ax.set_title(f"truck, class {ROAD} at {SPEED:g} m/s: the price of the margin floor")
 pd.DataFrame({"RMS accel, free [m/s^2]": free_at,
@@ -200,7 +206,8 @@ pd.DataFrame({"RMS accel, free [m/s^2]": free_at,
 # gain (a convex LMI problem); when none exist it says so and returns the
 # nearest LQR-optimal gain. The H2 optimum under RMS bounds is an LQR gain in
 # disguise (the bounds' Lagrange multipliers are its weights), so its inverse
-# is all but exact; the floored design is not an LQR gain of this structure,
+# is all but exact (a relative gain error near 1e-6, at the solver's
+# tolerance); the floored design is not an LQR gain of this structure,
 # and its nearest one is about 10 % away.
 
 # %%

@@ -183,12 +183,13 @@ print(f"{below} of {2 * N_GRID ** 2} grid points below the floor "
 assert below == 0  # the nominal gain keeps the CI floor over both boxes
 
 # %% [markdown]
-# The margins move, but not far. The delay margin is set where the loop gain
-# crosses 1 near the wheel hop (a few ms; the phase margin sits at the body
-# mode near 18 rad/s, where it would allow tens of ms). A lighter body gives a
-# higher loop gain and less delay margin; softer oil a little more. The valve
-# time constant hardly matters: the inner force loop closes around the valve
-# at $k_p$ and the outer loop sees only what is left.
+# The margins move, but not far. The phase margin sits at the body mode, near
+# 18 rad/s, where it would allow tens of ms of delay; the delay margin is set at
+# the loop's last gain crossover, near 200 rad/s above the wheel hop (10 ms on
+# the ideal-force truck, 8.6 ms on the hydraulic loop). A lighter body gives
+# less delay margin, softer oil a little more. The valve time constant hardly
+# matters: the inner force loop closes around the valve at $k_p$ and the outer
+# loop sees only what is left.
 
 # %%
 delay_vehicle = np.array([[m.delay_margin_ms for m in row] for row in vehicle_grid])

@@ -173,13 +173,14 @@ table.assign(**{"share of the gap closed": lambda d: (preview[0]["objective"] - 
 # ## 6.4 What preview buys
 #
 # The causal LQ ($N = 0$) sits with the tuned designs: none of them sees the
-# road, and the grid-searched LQR of the designs is already close to the best
-# causal full-state gain for this objective. Preview closes the gap to the
-# bound progressively; the rest of the gap on a short record is partly the
-# record's ends, which only the bound knows about (it knows the road stops).
+# road, and the grid-searched LQR of the designs scores close to the best
+# causal full-state gain for this objective. Each horizon closes part of the
+# gap to the bound. The rest is what no run-time controller has: the bound
+# also knows where the record ends (nothing after it is scored) and fits its
+# force to this one realisation, so on a short record it sits lower still.
 
 # %%
-fig, (ax_h, ax_f) = plt.subplots(2, 1, figsize=(8, 7.5), layout="constrained")
+fig, (ax_h, ax_f) = plt.subplots(2, 1, figsize=(10, 7.5), layout="constrained")
 ax_h.plot(list(preview), [p["objective"] for p in preview.values()], "o-",
           label="LQ with preview (computed here)")
 ax_h.axhline(bound.objective, color="k", lw=1.2, label=f"full-preview bound {bound.objective:.3f}")
@@ -189,7 +190,7 @@ for name, style in (("lqr", "--"), ("lqg", "-."), ("fpl", ":")):
 ax_h.set_xlabel("preview horizon [ms] (x 10 mm of road at 10 m/s)")
 ax_h.set_ylabel("objective (passive = 1) [-]")
 ax_h.grid(True, alpha=0.3)
-ax_h.legend(fontsize="small", ncol=2)
+ax_h.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.01, 0.5))
 ax_h.set_title(f"truck, class C at {SPEED:g} m/s, {RECORD:g} s record (seed {SEED})")
 window = (bound.time >= 0.5) & (bound.time <= 1.5)
 ax_f.plot(bound.time[window], bound.force[window] / 1e3, "k", lw=1.2, label="bound")
@@ -199,5 +200,5 @@ for ms in (0, 200):
 ax_f.set_xlabel("time [s]")
 ax_f.set_ylabel("actuator force [kN]")
 ax_f.grid(True, alpha=0.3)
-ax_f.legend(fontsize="small")
+ax_f.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.01, 0.5))
 title = ax_f.set_title("force histories")
