@@ -175,9 +175,12 @@ table.assign(**{"share of the gap closed": lambda d: (preview[0]["objective"] - 
 # The causal LQ ($N = 0$) sits with the tuned designs: none of them sees the
 # road, and the grid-searched LQR of the designs scores close to the best
 # causal full-state gain for this objective. Each horizon closes part of the
-# gap to the bound. The rest is what no run-time controller has: the bound
-# also knows where the record ends (nothing after it is scored) and fits its
-# force to this one realisation, so on a short record it sits lower still.
+# gap to the bound, most of it between 50 and 300 ms (0.5 to 3 m of road at
+# 10 m/s, the reach of the wheel's and body's responses). On the full 5 s
+# record (without `SUSPENSION_OCP_FAST`) 200 ms closes 72 % of the gap and
+# 500 ms 97 %: the bound is, nearly all of it, the value of preview. What is
+# left is what no run-time controller has: the bound knows where the record
+# ends and fits its force to this one realisation.
 
 # %%
 fig, (ax_h, ax_f) = plt.subplots(2, 1, figsize=(10, 7.5), layout="constrained")
