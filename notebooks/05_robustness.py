@@ -185,8 +185,8 @@ assert below == 0  # the nominal gain keeps the CI floor over both boxes
 # %% [markdown]
 # The margins move, but not far. The phase margin sits at the body mode, near
 # 18 rad/s, where it would allow tens of ms of delay; the delay margin is set at
-# the loop's last gain crossover, near 200 rad/s above the wheel hop (10 ms on
-# the ideal-force truck, 8.6 ms on the hydraulic loop). A lighter body gives
+# the loop's last gain crossover, near 200 rad/s above the wheel hop (9.5 ms on
+# the ideal-force truck sampled at 1 ms, 8.6 ms on the hydraulic loop). A lighter body gives
 # less delay margin, softer oil a little more. The valve time constant hardly
 # matters: the inner force loop closes around the valve at $k_p$ and the outer
 # loop sees only what is left.
