@@ -80,6 +80,8 @@ CASES = [
     ("malformed number", "tune --pareto two", "--pareto"),
     ("malformed number", "bound --road-dt 0,01", "--road-dt"),
     ("malformed number", "export --speed ten", "--speed"),
+    ("malformed number", "frequency --f-max lots --out {dir}/fq", "--f-max"),
+    ("malformed number", "frequency --points 8.5 --out {dir}/fq", "--points"),
     # --- non-finite numbers
     ("non-finite number", "simulate --speed nan", "finite"),
     ("non-finite number", "simulate --duration inf", "finite"),
@@ -94,6 +96,7 @@ CASES = [
     ("non-finite number", "tune --max-force-rms -inf", "--max-force-rms"),
     ("non-finite number", "bound --duration nan", "finite"),
     ("non-finite number", "export --speed inf", "finite"),
+    ("non-finite number", "frequency --f-min nan --out {dir}/fq", "finite"),
     ("non-finite number", "simulate --vehicle {nan.toml}", "travel_limit must be finite"),
     # --- numbers out of range
     ("out of range", "simulate --speed 0", "--speed"),
@@ -113,6 +116,10 @@ CASES = [
     ("out of range", "tune --max-force-rms -1", "--max-force-rms"),
     ("out of range", "tune --pareto -1", "--pareto"),
     ("out of range", "bound --duration -2", "--duration"),
+    ("out of range", "frequency --points 1 --out {dir}/fq", "--points"),
+    ("out of range", "frequency --f-max 600 --out {dir}/fq", "--f-max"),
+    ("out of range", "frequency --f-min 10 --f-max 5 --out {dir}/fq", "--f-max"),
+    ("out of range", "frequency --f-min 0 --out {dir}/fq", "--f-min"),
     ("out of range", "simulate --vehicle {neg.toml}", "sprung_mass must be > 0 kg"),
     # --- unknown names and choices
     ("unknown name", "simulate --controller mpc", "--controller"),
@@ -124,6 +131,8 @@ CASES = [
     ("unknown name", "tune --road file:x.csv", "--road"),
     ("unknown name", "export --road iso-z", "--road"),
     ("unknown name", "export --controller mpc", "--controller"),
+    ("unknown name", "frequency --controller passive,mpc --out {dir}/fq", "--controller"),
+    ("unknown name", "frequency --road iso-z --out {dir}/fq", "--road"),
     ("unknown name", "frobnicate", "frobnicate"),
     ("unknown name", "", "COMMAND"),
     ("unknown name", "simulate --vehicle {table.toml}", "unknown table"),
@@ -140,6 +149,10 @@ CASES = [
     ("conflict", "margins --controller passive", "active controller"),
     ("conflict", "export --controller passive", "no controller"),
     ("conflict", "actuator", "nothing to do"),
+    ("conflict", "frequency --controller lqr,lqr --out {dir}/fq", "twice"),
+    ("conflict", "frequency --road bump --out {dir}/fq", "random road"),
+    ("conflict", "frequency --controller lqr", "--out"),
+    ("conflict", "frequency --vehicle car --design {missing} --out {dir}/fq", "not both"),
     # --- input files: missing, not a file, not UTF-8, malformed, wrong values
     ("input file", "simulate --vehicle {missing}", "cannot read"),
     ("input file", "simulate --vehicle {dir}", "folder"),
@@ -157,6 +170,7 @@ CASES = [
     ("input file", "simulate --road-file {one_row.csv}", "at least 2 data rows"),
     ("input file", "simulate --road-file {backwards.csv}", "strictly increasing"),
     ("input file", "simulate --road file:{three.csv}", "expected 2 columns"),
+    ("input file", "frequency --vehicle {missing} --out {dir}/fq", "cannot read"),
     ("input file", "simulate --road-file {good.csv} --duration 5", "duration must be <="),
     # --- output paths, checked before any work
     ("output path", "simulate --plot {a_file}/fig.png", "is a file"),
@@ -176,6 +190,8 @@ CASES = [
     ("output path", "tune --pareto 3 --out {a_file}", "is a file"),
     ("output path", "export --out {foreign}", "another program"),
     ("output path", "export --out {a_file}/x", "is a file"),
+    ("output path", "frequency --out {foreign}", "another program"),
+    ("output path", "frequency --out {a_file}", "is a file"),
     # --- runs that cannot be done: memory, an unresolved bump, an ill-posed plant
     ("resource or physics", "simulate --duration 1e7", "GiB"),
     ("resource or physics", "simulate --road bump --duration 1e9", "GiB"),
@@ -235,7 +251,7 @@ def test_every_class_of_bad_input_is_tried_on_several_commands():
     assert all(len(cmds) >= 2 for cmds in kinds.values()), kinds
     # every subcommand is in the table
     assert {"simulate", "params", "actuator", "margins", "tune", "bound", "export",
-            "reproduce"} <= set().union(*kinds.values())
+            "reproduce", "frequency"} <= set().union(*kinds.values())
 
 
 def test_help_shows_every_option_with_help_text_and_its_default(capsys):
