@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -150,9 +151,11 @@ def run(args: argparse.Namespace) -> int:
     if plot:
         from ..plotting import plot_time_series, save_figure
 
-        save_figure(plot_time_series([result], title=f"{name} on {label}"), plot)
-        if not args.json:  # --json prints the metrics object only
-            print(f"wrote {plot}")
+        # the default title names the controller and the road (class, bump, file name)
+        written = save_figure(plot_time_series([result]), plot)
+        # --json keeps standard output for the metrics object: say it on standard error
+        print(f"wrote the figure {written.resolve()}", file=sys.stderr if args.json else
+              sys.stdout)
     if save:
         result.save(save)
     if args.json:

@@ -16,6 +16,7 @@ import numpy as np
 from ..labels import is_force_demand
 
 __all__ = [
+    "road_description",
     "plot_pareto",
     "plot_time_series",
     "plot_road",
@@ -40,6 +41,96 @@ def _label(result: Any) -> str:
     return str(result.metadata.get("label") or result.metadata.get("controller", "run"))
 
 
+# Units drawn instead of the SI unit of a signal: a suspension designer reads travel in mm
+# and forces in kN.
+_DISPLAY_UNITS = {"m": (1e3, "mm"), "N": (1e-3, "kN"), "Pa": (1e-6, "MPa")}
+
+
+def _display_unit(label: str) -> tuple[float, str]:
+    """Scale and unit a signal is drawn in (mm, kN, MPa; others as they are)."""
+    unit = label.split(" [")[1].rstrip("]") if " [" in label else ""
+    return _DISPLAY_UNITS.get(unit, (1.0, unit))
+
+
+def road_description(metadata: Mapping[str, Any]) -> str:
+    """The road of a run in words, from its ``metadata["road"]``, for titles.
+
+    Parameters
+    ----------
+    metadata : mapping
+        ``SimulationResult.metadata``.
+
+    Returns
+    -------
+    str
+        E.g. ``"the ISO 8608 class C road at 10 m/s (seed 0)"``, ``"the 0.11 m x
+        0.6 m bump at 10 m/s"``, ``"the measured road profile.csv at 10 m/s"``.
+    """
+    road = metadata.get("road") or {}
+    speed = road.get("speed_m_s")
+    at = f" at {speed:g} m/s" if isinstance(speed, (int, float)) else ""
+    gen = road.get("generator")
+    if gen == "iso8608_road":
+        seed = road.get("seed")
+        return (f"the ISO 8608 class {road.get('road_class')} road{at}"
+                + (f" (seed {seed})" if seed is not None else ""))
+    if gen == "bump_road":
+        return f"the {road.get('height_m'):g} m x {road.get('length_m'):g} m bump{at}"
+    if gen == "measured_road":
+        return f"the measured road {Path(str(road.get('source', '?'))).name}{at}"
+    return f"the road {road.get('name', '?')}{at}"
+
+
+def _bump_window(results: Sequence[Any]) -> tuple[float, float] | None:
+    """Time axis around the bump of bump runs (0.5 s before, 1.5 s after it), else None."""
+    roads = [r.metadata.get("road") or {} for r in results]
+    if not roads or any(rd.get("generator") != "bump_road" for rd in roads):
+        return None
+    onset = min(float(rd["onset_s"]) for rd in roads)
+    end = max(float(rd["onset_s"]) + float(rd["bump_duration_s"]) for rd in roads)
+    t0 = min(float(np.asarray(r.time)[0]) for r in results)
+    t1 = max(float(np.asarray(r.time)[-1]) for r in results)
+    return max(t0, onset - 0.5), min(t1, end + 1.5)
+
+
+def _find(tree: Any, key: str) -> Any:
+    """The first value of ``key`` in nested mappings (a controller's settings)."""
+    if isinstance(tree, Mapping):
+        if key in tree:
+            return tree[key]
+        for value in tree.values():
+            found = _find(value, key)
+            if found is not None:
+                return found
+    return None
+
+
+def _reference_lines(ax: Any, sig: str, results: Sequence[Any], scale: float,
+                     unit: str) -> bool:
+    """Draw the limits a signal is judged against; True if any was drawn."""
+    name = sig.split(" [")[0]
+    meta = results[0].metadata
+    limits = [_find(r.metadata.get("controller_settings"), "force_limit") for r in results]
+    limit = next((x for x in limits if isinstance(x, (int, float)) and np.isfinite(x)), None)
+    if name == "dynamic_tire_load" and meta.get("static_wheel_load_N"):
+        # the tire leaves the road when the dynamic load reaches the static load
+        f0 = float(meta["static_wheel_load_N"])
+        ax.axhline(f0 * scale, color="C3", lw=1.0, ls="--",
+                   label=f"lift-off: static wheel load {f0 * scale:.3g} {unit}")
+        return True
+    if name == "suspension_deflection" and meta.get("travel_limit_m"):
+        lim = float(meta["travel_limit_m"]) * scale
+        ax.axhline(lim, color="0.3", lw=0.9, ls="--", label=f"travel limit +/-{lim:.3g} {unit}")
+        ax.axhline(-lim, color="0.3", lw=0.9, ls="--")
+        return True
+    if name == "actuator_force" and limit is not None:
+        ax.axhline(limit * scale, color="0.3", lw=0.9, ls="--",
+                   label=f"force envelope +/-{limit * scale:.3g} {unit}")
+        ax.axhline(-limit * scale, color="0.3", lw=0.9, ls="--")
+        return True
+    return False
+
+
 def plot_time_series(
     results: Sequence[Any],
     *,
@@ -47,9 +138,17 @@ def plot_time_series(
     labels: Sequence[str] | None = None,
     fig: Any = None,
     title: str | None = None,
-    time_window: tuple[float, float] | None = None,
+    time_window: tuple[float, float] | str | None = "auto",
+    references: bool = True,
 ) -> Any:
     """One panel per signal, one line per result (e.g. PS, LQR, FPL overlaid).
+
+    Lengths are drawn in mm and forces in kN. With ``references``, the
+    dynamic tire load panel carries the lift-off line (the static wheel load:
+    the tire leaves the road when the dynamic load reaches it), the deflection
+    panel the travel limits and the actuator force panel the controller's
+    force envelope (its ``force_limit``). Legends sit outside the panels, so
+    they cover no data.
 
     Parameters
     ----------
@@ -63,9 +162,14 @@ def plot_time_series(
     fig : matplotlib.figure.Figure, optional
         Figure to draw on (empty); default a new one.
     title : str, optional
-        Figure title; default none.
-    time_window : (float, float), optional
-        Limits of the time axis (s).
+        Figure title; default the controllers and the road
+        (:func:`road_description`).
+    time_window : (float, float), "auto" or None
+        Limits of the time axis (s); ``"auto"`` (default): around the bump
+        (0.5 s before to 1.5 s after it) when every run is on a bump road, the
+        whole record otherwise; None: the whole record.
+    references : bool
+        Draw the lift-off line, travel limits and force envelope (default True).
 
     Returns
     -------
@@ -73,21 +177,45 @@ def plot_time_series(
         The figure drawn on.
     """
     results = list(results)
+    if not results:
+        raise ValueError("results must hold at least one SimulationResult; got none")
     signals = list(signals or [s for s in DEFAULT_SIGNALS if results[0].has_signal(s)])
     labels = list(labels or [_label(r) for r in results])
+    if isinstance(time_window, str):
+        if time_window != "auto":
+            raise ValueError(f"time_window must be (t0, t1), 'auto' or None; got {time_window!r}")
+        time_window = _bump_window(results)
     if fig is None:
-        fig = plt.figure(figsize=(8, 2.2 * len(signals)), layout="constrained")
+        fig = plt.figure(figsize=(9, 2.3 * len(signals) + 0.6), layout="constrained")
     axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
+    lines = []
     for ax, sig in zip(axes, signals):
+        scale, unit = _display_unit(sig)
+        lines = []
         for res, lab in zip(results, labels):
             if res.has_signal(sig):
-                ax.plot(res.time, res.signal(sig), lw=0.9, label=lab)
-        ax.set_ylabel(sig.replace("_", " "))
+                lines += ax.plot(res.time, np.asarray(res.signal(sig)) * scale, lw=0.9,
+                                 label=lab)
+        ax.set_ylabel(f"{sig.split(' [')[0].replace('_', ' ')} [{unit}]")
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize="small")
+        if references and _reference_lines(ax, sig, results, scale, unit):
+            refs = [h for h in ax.get_lines()
+                    if h not in lines and not h.get_label().startswith("_")]
+            ax.legend(handles=refs, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                      fontsize="small", frameon=False)
+    handles = {}
+    for ax in axes:
+        for line in ax.get_lines():
+            if line.get_label() in labels and line.get_label() not in handles:
+                handles[line.get_label()] = line
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center",
+               ncols=max(1, len(handles)), fontsize="small", frameon=False)
     axes[-1].set_xlabel("time [s]")
     if time_window is not None:
         axes[-1].set_xlim(*time_window)
+    if title is None:
+        names = ", ".join(dict.fromkeys(labels))
+        title = f"{names} on {road_description(results[0].metadata)}"
     if title:
         fig.suptitle(title)
     return fig
@@ -141,8 +269,9 @@ def plot_metric_bars(
         ``table[controller][metric]``, e.g. the rows of Table 5; the
         controllers are drawn in the mapping's order.
     metrics : sequence of (str, str)
-        ``(metric key, panel title with unit)``, one panel each; default the
-        three RMS indicators of Table 5.
+        ``(metric key, panel title with its SI unit in brackets)``, one panel
+        each; default the three RMS indicators of Table 5. Values in m are
+        drawn in mm, in N in kN.
     fig : matplotlib.figure.Figure, optional
         Figure to draw on (empty); default a new one.
     title : str, optional
@@ -158,8 +287,13 @@ def plot_metric_bars(
     axes = fig.subplots(1, len(metrics), squeeze=False)[0]
     names = list(table)
     for ax, (key, lab) in zip(axes, metrics):
-        ax.bar(names, [table[n][key] for n in names], color=[f"C{i}" for i in range(len(names))])
-        ax.set_title(lab, fontsize="medium")
+        scale, unit = _display_unit(lab)  # the panel's unit in brackets: m -> mm, N -> kN
+        name = lab.split(" [")[0]
+        ax.bar(names, [table[n][key] * scale for n in names],
+               color=[f"C{i}" for i in range(len(names))])
+        ax.set_title(f"{name} [{unit}]" if unit else name, fontsize="medium")
+        ax.set_ylabel(f"{name} [{unit}]" if unit else name)
+        ax.set_xlabel("design")
         ax.grid(True, axis="y", alpha=0.3)
     if title:
         fig.suptitle(title)
