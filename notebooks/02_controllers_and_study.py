@@ -43,7 +43,12 @@ from IPython.display import Image, Markdown, display
 from suspension_ocp.models.hydraulic.params import ActuatorParams
 from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.params import VehicleParams
-from suspension_ocp.plotting import plot_pareto
+from suspension_ocp.plotting import (
+    plot_loop_bode,
+    plot_nyquist,
+    plot_pareto,
+    plot_transmissibility,
+)
 from suspension_ocp.studies.design_file import load_vehicle
 from suspension_ocp.studies.design_rules import (
     FORCE_LOOP_CROSSOVER_RATIO,
@@ -52,9 +57,10 @@ from suspension_ocp.studies.design_rules import (
     tuned_lqr,
 )
 from suspension_ocp.studies.designs import build_design
+from suspension_ocp.studies.frequency import frequency_study
 from suspension_ocp.studies.paper import StudySettings, run_paper_study
-from suspension_ocp.synthesis.closed_loop import loop_transfer
 from suspension_ocp.synthesis.covariance import closed_loop_rms, controller_rms
+from suspension_ocp.synthesis.frequency import frequency_grid, loop_response
 from suspension_ocp.synthesis.h2 import RMSBounds, pareto_front
 from suspension_ocp.synthesis.margins import loop_margins
 
@@ -110,26 +116,12 @@ lqr_margins = loop_margins(linear, K_lqr)
 print(lqr_margins.summary())
 
 # %%
-loop = loop_transfer(linear, K_lqr)  # a LinearSystem: L(s) = K (sI - A)^-1 B
-A_l, B_l, C_l, D_l = loop.A, loop.B, loop.C, loop.D
-w = np.logspace(0, 4, 800)
-L = np.array([(C_l @ np.linalg.solve(1j * wk * np.eye(A_l.shape[0]) - A_l, B_l) + D_l)[0, 0]
-              for wk in w])
-fig, (ax_m, ax_p) = plt.subplots(2, 1, sharex=True, figsize=(7, 5), layout="constrained")
-ax_m.semilogx(w, 20 * np.log10(np.abs(L)), label="|L|")
-ax_m.semilogx(w, 20 * np.log10(np.abs(1 / (1 + L))), label="|S| = |1 / (1 + L)|")
-ax_m.axhline(0.0, color="0.4", lw=0.8)
-ax_m.set_ylabel("magnitude [dB]")
-ax_m.legend(fontsize="small")
-ax_p.semilogx(w, np.degrees(np.angle(L)))
-ax_p.axhline(-180.0, color="0.4", lw=0.8)
-for ax in (ax_m, ax_p):
-    ax.axvline(lqr_margins.gain_crossover_frequency, color="C3", lw=0.8, ls=":")
-    ax.grid(True, which="both", alpha=0.3)
-ax_p.set_ylabel("phase of L [deg]")
-ax_p.set_xlabel("frequency [rad/s]")
-title = ax_m.set_title(f"LQR loop at the actuator input: PM {lqr_margins.phase_margin_deg:.1f}"
-                       f" deg, GM +{lqr_margins.gain_margin_upper_db:.1f} dB")
+# L, S = 1/(1 + L) and T on a grid, with the margins marked (synthesis.frequency)
+lqr_loop = loop_response(linear, K_lqr, frequency_grid(0.1, 1000.0, 800))
+fig = plot_loop_bode({"LQR": lqr_loop},
+                     title=f"LQR loop at the actuator input: PM "
+                           f"{lqr_loop.margins.phase_margin_deg:.1f} deg, GM "
+                           f"+{lqr_loop.margins.gain_margin_upper_db:.1f} dB")
 
 # %% [markdown]
 # ## 2.3 The three active designs
@@ -179,6 +171,35 @@ pd.DataFrame(
 # estimate too and the loop seen from there is $K (sI - A)^{-1} B$ again. (The
 # classical loss of LQG margins appears when the filter is fed the command.)
 # The FPL's extra loops barely move the margins.
+
+# %% [markdown]
+# ### The designs in the frequency domain
+#
+# `frequency_study` takes the designs' linear closed loops (the plant linearised at its
+# equilibrium, each controller at its operating point, joined with the simulator's
+# timing) and gives the transmissibility from the road height, the response PSDs on the
+# class C road at 10 m/s and each loop at the force command. The rings are the quarter
+# car's invariant points: at the wheel-hop frequency $\sqrt{k_t/m_u}$ the body
+# acceleration is $k_t/m_s$ per metre of road whatever acts between the masses, and at
+# $\sqrt{k_t/(m_s+m_u)}$ the suspension deflection is $(m_s+m_u)/m_s$ (exact without tire
+# damping; the truck's tire damping makes them markers). No controller can move them:
+# above the wheel hop the active designs keep the body acceleration near $k_t/m_s$
+# (about 350 (m/s$^2$)/m for the truck) where the passive suspension rolls off.
+# `suspension-ocp frequency --controller passive,lqr,fpl --out DIR` writes the same
+# figures and their CSV files.
+
+# %%
+freq = frequency_study([build_design("passive", vehicle=vehicle)] + list(designs.values()),
+                       road_class="C", speed=SPEED)
+fig = plot_transmissibility({n: d.transmissibility for n, d in freq.designs.items()},
+                            invariant_points=freq.invariant_points,
+                            title=f"Transmissibility from the road height ({freq.road_label})")
+pd.DataFrame({n: {k.split(" [")[0]: v for k, v in d.rms.items()}
+              for n, d in freq.designs.items()}).rename_axis("RMS over 0.1 .. 100 Hz (SI)")
+
+# %%
+fig = plot_nyquist({n.upper(): d.loop for n, d in freq.designs.items() if d.loop is not None},
+                   title="Nyquist plot at the force command (ideal-force car)")
 
 # %% [markdown]
 # ## 2.4 The comfort / grip trade-off

@@ -70,6 +70,11 @@ print(_json.dumps({
                       for name, m in by_ctrl.items()}
                for road, by_ctrl in study["table5"].items()},
     "table5_md": table5_md,
+    "loop_omega": lqr_loop.omega[::40].tolist(),
+    "loop_re": lqr_loop.loop[::40].real.tolist(), "loop_im": lqr_loop.loop[::40].imag.tolist(),
+    "tr_omega": freq.designs["passive"].transmissibility.omega[::40].tolist(),
+    "tr_passive_body": freq.designs["passive"].transmissibility.magnitude("body_accel")[
+        ::40].tolist(),
 }))
 """,
 }
@@ -228,8 +233,26 @@ def test_study_notebook_runs_on_this_interpreter_in_fast_mode(executed):
     assert probe["executable"] == sys.executable
     assert probe["prefix"] == sys.prefix
     assert probe["fast"] is True
-    # Bode plot, Pareto front, and the study's Figure 9b and Figure 8 images.
-    assert _figure_count(nb) == 4
+    # Bode plot, transmissibility, Nyquist plot, Pareto front, and the study's Figure 9b
+    # and Figure 8 images.
+    assert _figure_count(nb) == 6
+
+
+def test_study_notebook_frequency_plots_match_the_equations_of_motion(executed):
+    control = pytest.importorskip("control")
+    _, probe = executed(NB2)
+    A, B = _quarter_car_matrices()
+    K = np.asarray(probe["K"]).reshape(1, 4)
+    w = np.asarray(probe["loop_omega"])
+    L = control.ss(A, B, K, np.zeros((1, 1)))(1j * w)  # L(s) = K (sI - A)^-1 B
+    np.testing.assert_allclose(np.asarray(probe["loop_re"]) + 1j * np.asarray(probe["loop_im"]),
+                               L, rtol=1e-8)
+    # passive body acceleration per m of road height: j w c (j w I - A)^-1 e with the road
+    # velocity column e of (1)-(2) (the road height enters no equation) and c = A's row 3
+    w = np.asarray(probe["tr_omega"])
+    e = np.array([0.0, -1.0, 0.0, C_T / M_U])
+    H = np.array([1j * wk * A[2] @ np.linalg.solve(1j * wk * np.eye(4) - A, e) for wk in w])
+    np.testing.assert_allclose(probe["tr_passive_body"], np.abs(H), rtol=1e-9)
 
 
 def test_study_notebook_lqr_margins_match_python_control(executed):
