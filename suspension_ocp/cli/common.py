@@ -673,7 +673,7 @@ def add_road(p: argparse.ArgumentParser, duration_help: str) -> None:
                             "0.11 m x 0.6 m bump at 1 s) or file:<csv>; default iso-c")
     roads.add_argument("--road-file", default=None, metavar="CSV",
                        help="measured road: CSV of distance [m], height [m] (same as "
-                            "--road file:<csv>)")
+                            "--road file:<csv>), or sample (the shipped 150 m profile)")
     add_speed(p, default=None)
     p.add_argument("--duration", type=real("s", minimum=0.0), default=None,
                    help=f"{duration_help} [s]; default 10 s, or the whole road file")

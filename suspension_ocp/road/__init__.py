@@ -32,7 +32,7 @@ from .iso8608 import (
     iso8608_road,
     road_roughness,
 )
-from .measured import measured_road
+from .measured import SHIPPED_PROFILES, measured_road, shipped_profile
 from .profile import RoadProfile, bump_road, flat_road
 
 __all__ = [
@@ -48,6 +48,8 @@ __all__ = [
     "bump_road",
     "flat_road",
     "measured_road",
+    "SHIPPED_PROFILES",
+    "shipped_profile",
     "road_from_name",
     "parse_road_name",
     "design_road_class",

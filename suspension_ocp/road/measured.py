@@ -7,6 +7,7 @@ import math
 import os
 import re
 import stat
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,12 @@ from ..exceptions import RoadError
 from ..validation import check_number
 from .profile import GRID_SLACK, RoadProfile, time_grid
 
-__all__ = ["measured_road"]
+__all__ = ["measured_road", "SHIPPED_PROFILES", "shipped_profile"]
+
+SHIPPED_PROFILES = ("sample",)
+"""Road profiles shipped with the package, by name (``measured_road("sample", ...)``,
+``--road-file sample``): ``sample`` is a synthetic ISO 8608 class C profile, 150 m at
+0.05 m spacing (its header says how it was made), for examples and tests."""
 
 _number = functools.partial(check_number, error=RoadError)
 
@@ -110,6 +116,25 @@ def _read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return data[:, 0], data[:, 1]
 
 
+def shipped_profile(name: str) -> Path:
+    """The CSV file of a shipped road profile.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`SHIPPED_PROFILES`.
+
+    Returns
+    -------
+    Path
+        The file inside the installed package.
+    """
+    if name not in SHIPPED_PROFILES:
+        raise RoadError(f"name must be one of {', '.join(SHIPPED_PROFILES)} (a shipped road "
+                        f"profile); got {name!r}")
+    return Path(str(resources.files("suspension_ocp").joinpath("data", "roads", f"{name}.csv")))
+
+
 def measured_road(
     path: str | os.PathLike[str],
     *,
@@ -122,6 +147,8 @@ def measured_road(
     Parameters
     ----------
     path : str or os.PathLike
+        The name of a shipped profile (:data:`SHIPPED_PROFILES`, e.g.
+        ``"sample"``; the name wins over a file of that name), or a
         CSV file (a regular UTF-8 file) with two comma-separated columns,
         distance (m) and height (m), as plain decimal numbers (``1_000`` or
         ``1,000`` are rejected); one optional header line whose cells are all
@@ -153,7 +180,7 @@ def measured_road(
     if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
         raise RoadError(f"path must be a str or os.PathLike naming a CSV file; got "
                         f"{type(path).__name__} {path!r}")
-    path = Path(path)
+    path = shipped_profile(path) if path in SHIPPED_PROFILES else Path(path)
     dist, h = _read_profile_csv(path)
     span = (dist[-1] - dist[0]) / speed
     if duration is None:
