@@ -26,6 +26,7 @@ from suspension_ocp.synthesis.frequency import (
     road_displacement_psd,
     road_transmissibility,
     spectral_rms,
+    weighted_spectral_rms,
 )
 
 TRUCK = VehicleParams.paper()
@@ -239,6 +240,11 @@ def test_spectral_rms_matches_a_time_simulation():
     for name in H.output_names:
         rms = spectral_rms(psd[name], H.frequency_hz)
         assert metrics["rms_" + name.split(" [")[0]] == pytest.approx(rms, rel=0.04), name
+    # ISO 2631-1 a_w: the PSD weighted by |Wk|^2 against the time series through the
+    # discrete Wk filter (comfort/), the same run; the road has nothing outside the band
+    aw = weighted_spectral_rms(psd["body_accel [m/s^2]"], H.frequency_hz)
+    assert metrics["rms_weighted_body_accel"] == pytest.approx(aw, rel=0.04)
+    assert aw < 0.9 * metrics["rms_body_accel"]  # the weighting removes some of it
 
 
 # ---------------------------------------------------------------------------------- loops

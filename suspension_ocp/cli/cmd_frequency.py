@@ -148,7 +148,8 @@ def run(args: argparse.Namespace) -> int:
         loop = "" if d.loop is None else (
             f"; loop PM {d.loop.margins.phase_margin_deg:.1f} deg, "
             f"GM +{d.loop.margins.gain_margin_upper_db:.1f} dB")
-        print(f"  {name}: RMS over the band {rms} (SI units){loop}")
+        print(f"  {name}: RMS over the band {rms} (SI units); ISO 2631-1 weighted body "
+              f"acceleration {d.weighted_rms_body_accel:.4g} m/s^2{loop}")
     for p in study.invariant_points:
         note = "exact" if p.exact else "approximate: the vehicle has tire damping"
         print(f"  invariant point: {p.output} at {p.frequency_hz:.4g} Hz, |H| = "

@@ -47,6 +47,7 @@ from ..synthesis.frequency import (
     response_psd,
     road_transmissibility,
     spectral_rms,
+    weighted_spectral_rms,
 )
 
 __all__ = ["DesignFrequency", "FrequencyStudy", "design_frequency", "frequency_study",
@@ -58,7 +59,8 @@ FREQUENCY_WRITER = "suspension-ocp frequency"
 FREQUENCY_FILES = {
     "transmissibility.csv": "magnitude and phase from the road height, per design and output",
     "psd.csv": "response PSD on the study's road, per design and output",
-    "rms.csv": "RMS over the grid's band, from the PSD",
+    "rms.csv": "RMS over the grid's band, from the PSD (and the ISO 2631-1 Wk-weighted "
+               "body acceleration)",
     "loop.csv": "L, |S| of each active design's loop at the force command",
     "margins.csv": "margins of each active design's loop",
     "invariant_points.csv": "the quarter car's invariant points",
@@ -82,6 +84,9 @@ class DesignFrequency:
         One-sided PSD of each output on the study's road ((unit)^2/Hz).
     rms : dict of str to float
         RMS of each output over the grid's band (its unit).
+    weighted_rms_body_accel : float
+        ISO 2631-1 Wk-weighted RMS of the body acceleration (m/s^2) from its PSD
+        (:func:`~suspension_ocp.synthesis.frequency.weighted_spectral_rms`).
     loop : LoopResponse or None
         The loop at the force command (None for the passive design).
     period : float or None
@@ -92,6 +97,7 @@ class DesignFrequency:
     transmissibility: FrequencyResponse
     psd: dict[str, np.ndarray]
     rms: dict[str, float]
+    weighted_rms_body_accel: float
     loop: LoopResponse | None
     period: float | None
 
@@ -127,11 +133,12 @@ def design_frequency(design: Any, omega: Any, *, road_class: str, speed: float) 
     tr = _untick(road_transmissibility(loop_sys, omega))
     psd = response_psd(tr, road_class, speed)
     rms = {name: spectral_rms(p, tr.frequency_hz) for name, p in psd.items()}
+    weighted = weighted_spectral_rms(psd["body_accel [m/s^2]"], tr.frequency_hz)
     loop = None
     if design.margin_plant is not None and design.margin_controller is not None:
         loop = loop_response(design.margin_plant, design.margin_controller.linearize(),
                              tr.omega)
-    return DesignFrequency(design.name, tr, psd, rms, loop, loop_sys.period)
+    return DesignFrequency(design.name, tr, psd, rms, weighted, loop, loop_sys.period)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -230,9 +237,12 @@ class FrequencyStudy:
 
     def _write_rms(self, path: Path) -> Path:
         f = self.frequency_hz
-        rows = [[name, strip_unit(out), unit_of(out), value, self.road_class, self.speed,
-                 f[0], f[-1]]
-                for name, d in self.designs.items() for out, value in d.rms.items()]
+        rows = []
+        for name, d in self.designs.items():
+            values = [(strip_unit(o), unit_of(o), v) for o, v in d.rms.items()]
+            values.append(("body_accel_wk_weighted", "m/s^2", d.weighted_rms_body_accel))
+            rows += [[name, out, unit, value, self.road_class, self.speed, f[0], f[-1]]
+                     for out, unit, value in values]
         return self._rows(path, ["design", "output", "unit", "rms", "road_class",
                                  "speed [m/s]", "band_low [Hz]", "band_high [Hz]"], rows)
 

@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 import scipy.integrate
 
+from ..comfort import weighting_response
 from ..exceptions import SuspensionOCPError
 from ..labels import ROAD_HEIGHT, ROAD_VELOCITY, label_index, strip_unit, unit_of
 from ..models.linear import LinearSystem
@@ -75,6 +76,7 @@ __all__ = [
     "road_displacement_psd",
     "response_psd",
     "spectral_rms",
+    "weighted_spectral_rms",
     "LoopResponse",
     "loop_response",
 ]
@@ -503,6 +505,39 @@ def spectral_rms(psd: Any, frequency_hz: Any) -> float:
     if np.any(np.diff(f) <= 0) or np.any(p < 0) or not np.all(np.isfinite(p)):
         raise SuspensionOCPError("frequency_hz must increase and psd be finite and >= 0")
     return float(math.sqrt(scipy.integrate.trapezoid(p, f)))
+
+
+def weighted_spectral_rms(psd: Any, frequency_hz: Any, *, weighting: str = "Wk") -> float:
+    """Frequency-weighted RMS ``sqrt(integral |W(f)|^2 PSD df)`` (ISO 2631-1).
+
+    The frequency-domain form of the weighted RMS acceleration ``a_w`` of
+    ISO 2631-1 6.4.2: the PSD of the body acceleration times the squared
+    weighting factor (:func:`~suspension_ocp.comfort.weighting_response`, with
+    the standard's band limiting), integrated over the grid's band (the
+    weighting's band limits make a grid of 0.1 .. 100 Hz hold all but a
+    fraction of a percent of it).
+
+    Parameters
+    ----------
+    psd : array_like
+        One-sided PSD of an acceleration ((m/s^2)^2/Hz) on the grid.
+    frequency_hz : array_like
+        Increasing frequencies (Hz), same length.
+    weighting : str
+        ``"Wk"`` (vertical, default) or ``"Wd"`` (horizontal).
+
+    Returns
+    -------
+    float
+        ``a_w`` (m/s^2).
+    """
+    f = np.asarray(frequency_hz, dtype=float)
+    w2 = np.abs(weighting_response(f, weighting)) ** 2
+    p = np.asarray(psd, dtype=float)
+    if p.shape != f.shape:
+        raise SuspensionOCPError(
+            f"psd and frequency_hz must have the same length; got {p.size} and {f.size}")
+    return spectral_rms(w2 * p, f)
 
 
 # -------------------------------------------------------------------------- loops
