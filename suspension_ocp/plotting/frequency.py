@@ -121,7 +121,7 @@ def plot_response_psd(
         raise ValueError("psds must hold at least one design; got none")
     f = np.asarray(frequency_hz, dtype=float)
     outputs = list(next(iter(psds.values())))
-    fig, axes = plt.subplots(1, len(outputs), figsize=(4.2 * len(outputs), 3.6),
+    fig, axes = plt.subplots(1, len(outputs), figsize=(4.2 * len(outputs), 4.4),
                              squeeze=False, layout="constrained")
     for ax, out in zip(axes[0], outputs):
         name = strip_unit(out)
@@ -136,7 +136,9 @@ def plot_response_psd(
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel(f"PSD [{unit}]")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize="small", loc="lower left")
+        # below the panel: inside, a legend would cover the low-frequency asymptotes
+        ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.2),
+                  frameon=False)
     if title:
         fig.suptitle(title)
     return fig

@@ -174,8 +174,8 @@ class FrequencyStudy:
 
     @property
     def road_label(self) -> str:
-        """``"ISO 8608 class C at 10 m/s"``: the road of the PSDs, for titles."""
-        return f"ISO 8608 class {self.road_class} at {self.speed:g} m/s"
+        """``"ISO 8608 class C road at 10 m/s"``: the road of the PSDs, for titles."""
+        return f"ISO 8608 class {self.road_class} road at {self.speed:g} m/s"
 
     def write(self, out_dir: str | Path, *, figures: bool = True) -> list[Path]:
         """Write :data:`FREQUENCY_FILES` (and the figures) into ``out_dir``.
@@ -289,7 +289,7 @@ class FrequencyStudy:
             save_figure(plot_response_psd(
                 {n: d.psd for n, d in self.designs.items()}, self.frequency_hz,
                 rms={n: d.rms for n, d in self.designs.items()},
-                title=f"Response PSD on the {self.road_label} road"), out / "psd.png"),
+                title=f"Response PSD on the {self.road_label}"), out / "psd.png"),
         ]
         if loops:
             paths += [
