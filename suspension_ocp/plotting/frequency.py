@@ -75,19 +75,23 @@ def plot_transmissibility(
             f = fr.frequency_hz
             ax_m.loglog(f, scale * fr.magnitude(out), label=name)
             ax_p.semilogx(f, fr.phase_deg(out), label=name)
+        marked = ""
         for p in invariant_points:
             if strip_unit(p.output) == strip_unit(out):
-                kind = "invariant point" + ("" if p.exact else " (c$_t$ = 0)")
-                ax_m.plot(p.frequency_hz, scale * p.magnitude, "o", mfc="none", mec="k",
-                          ms=9, label=f"{kind}: {p.frequency_hz:.3g} Hz")
+                ax_m.plot(p.frequency_hz, scale * p.magnitude, "o", mfc="none", mec="k", ms=9)
+                marked = (f" (ring: invariant point, {p.frequency_hz:.3g} Hz"
+                          + ("" if p.exact else ", exact for c$_t$ = 0") + ")")
         ax_m.set_ylabel(f"|{what}| [{unit}]")
         ax_p.set_ylabel("phase [deg]")
-        ax_m.set_title(f"{what}: magnitude", fontsize="medium")
+        ax_m.set_title(f"{what}: magnitude{marked}", fontsize="medium")
         ax_p.set_title(f"{what}: phase", fontsize="medium")
         for ax in (ax_m, ax_p):
             ax.grid(True, which="both", alpha=0.3)
             ax.set_xlabel("frequency [Hz]")
-        ax_m.legend(fontsize="small", loc="best")
+    # one legend under the panels: inside one it would cover curves
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncols=max(1, len(names)),
+               frameon=False)
     if title:
         fig.suptitle(title)
     return fig
