@@ -400,10 +400,11 @@ def parametric_loop(
         row_b = row * ca.DM(t).T
         rms.append(ca.sqrt(ca.fmax(ca.mtimes([row_b, Pb, row_b.T]), 0.0)))
     # the loop broken at the plant input, L = -C(z) G(z), in real arithmetic
+    # (in the balanced coordinates of the Lyapunov solve: the same states)
     AL = ca.vertcat(ca.horzcat(ca.DM(sp.A), ca.DM.zeros(n_p, n_c)),
-                    ca.horzcat(ca.mtimes(Bc, Cm_s), Ac))
-    BL = ca.vertcat(ca.DM(sp.B), ca.mtimes(Bc, Dm_s))
-    CL = -ca.horzcat(ca.mtimes(Dc, Cm_s), Cc)
+                    ca.horzcat(ca.mtimes(Bc, Cm_s), Ac)) * ca.DM(np.outer(1.0 / t, t))
+    BL = ca.vertcat(ca.DM(sp.B), ca.mtimes(Bc, Dm_s)) * ca.DM(1.0 / t)
+    CL = -ca.horzcat(ca.mtimes(Dc, Cm_s), Cc) * ca.DM(t).T
     DL = -ca.mtimes(Dc, Dm_s)
     eye = ca.DM.eye(nz)
     rd = []
