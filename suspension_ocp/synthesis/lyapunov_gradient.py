@@ -213,6 +213,9 @@ class ParametricLoop:
     period : float
         Controller period (s).
     n_parameters : int
+    guard : casadi.Callback
+        The stability check inside :attr:`evaluate` (held so that it lives as
+        long as the Function).
     """
 
     evaluate: ca.Function
