@@ -40,22 +40,26 @@ def register(sub: Any) -> None:
                                      "design with its RMS values and margins.")
     add_design_road(tun)
     add_speed(tun, default=None)
-    add_vehicle(tun)
+    add_vehicle(tun, design_help="; or the word fpl: tune the FPL design's impedance, "
+                                 "position gains and washout for --vehicle by IPOPT on "
+                                 "Lyapunov gradients of its stationary RMS (--out DIR writes "
+                                 "DIR/design.toml for simulate --design)")
     tun.add_argument("--loop", default="hydraulic", choices=("hydraulic", "ideal"),
                      help="hydraulic: the car behind the force loop's lag (1/k_p) at the outer "
                           "controller period; ideal: the ideal-force car at 1 ms")
     tun.add_argument("--period", type=real("s", minimum=0.0), default=None,
                      help="controller period [s] (default: the loop's)")
-    tun.add_argument("--method", default="refined", choices=("refined", "lmi"),
-                     help="refined: local search with certified margins; lmi: one "
+    tun.add_argument("--method", default=None, choices=("refined", "lmi"),
+                     help="refined (default): local search with certified margins; lmi: one "
                           "common-Lyapunov SDP (conservative)")
     tun.add_argument("--max-deflection-rms", type=real("m", minimum=0.0), default=None,
                      help="RMS suspension deflection bound [m]; default the travel limit / 3")
     tun.add_argument("--max-tire-load-rms", type=real("N", minimum=0.0), default=None,
                      help="RMS dynamic tire load bound [N]; default static wheel load / 3")
-    tun.add_argument("--max-force-rms", type=real("N", minimum=0.0), default=None,
+    tun.add_argument("--max-force-rms", "--force-rms", type=real("N", minimum=0.0),
+                     default=None,
                      help="RMS actuator force bound [N]; default the actuator's incremental "
-                          "authority / 3")
+                          "authority / 3 (--design fpl: the rule FPL's own force RMS)")
     tun.add_argument("--min-gain-margin-db", type=real("dB", minimum=0.0, strict=False),
                      default=6.0, help="margin floor: gain margin both ways [dB]")
     tun.add_argument("--min-phase-margin-deg", type=real("deg", minimum=0.0, strict=False),
@@ -92,6 +96,10 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status: 0 with designs returned, 1 when none meets the margin floor.
     """
+    from .cmd_tune_fpl import FPL_DESIGN, run_fpl
+
+    if args.design == FPL_DESIGN:
+        return run_fpl(args)
     import math
 
     import numpy as np
@@ -147,11 +155,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"tuning for {where}; RMS force bound {bounds.actuator_force:.4g} N (the actuator's "
           f"incremental authority {authority:.4g} N / 3); margin floor GM {floor.gain_margin_db:g}"
           f" dB, PM {floor.phase_margin_deg:g} deg, delay {floor.delay_margin_ms:g} ms", file=log)
-    designs = [("min_accel", margin_h2_design(sys_lin, floor=floor, method=args.method,
+    method = args.method or "refined"
+    designs = [("min_accel", margin_h2_design(sys_lin, floor=floor, method=method,
                                               **common))]
     if args.robust:
         poly = VehiclePolytope(vehicle)
-        designs.append(("robust", margin_h2_design(sys_lin, floor=floor, method=args.method,
+        designs.append(("robust", margin_h2_design(sys_lin, floor=floor, method=method,
                                                    vertices=poly.plants(linearize),
                                                    initial_gain=designs[0][1].K, **common)))
     if args.allow_fragile:

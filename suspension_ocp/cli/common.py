@@ -605,16 +605,18 @@ _DESIGN_HELP = ("a design file (Design.save(): [design], [vehicle], [actuator] a
                 "controller tables); excludes --vehicle")
 
 
-def add_vehicle(p: argparse.ArgumentParser) -> None:
+def add_vehicle(p: argparse.ArgumentParser, design_help: str = "") -> None:
     """``--vehicle NAME|FILE`` and ``--design FILE``.
 
     Parameters
     ----------
     p : argparse.ArgumentParser
         A command's parser.
+    design_help : str
+        More help of ``--design`` for this command (e.g. a word it also takes).
     """
     p.add_argument("--vehicle", default=None, metavar="NAME|TOML", help=_VEHICLE_HELP)
-    p.add_argument("--design", default=None, metavar="TOML", help=_DESIGN_HELP)
+    p.add_argument("--design", default=None, metavar="TOML", help=_DESIGN_HELP + design_help)
 
 
 def add_speed(p: argparse.ArgumentParser, what: str = "vehicle speed",

@@ -17,8 +17,8 @@ stationary RMS (:mod:`~suspension_ocp.synthesis.lyapunov_gradient`):
 * the constraints: the paper's 3-sigma RMS bounds on deflection and tire load
   (:meth:`~suspension_ocp.synthesis.h2.RMSBounds.paper`), a force-RMS budget
   (default the hand-tuned FPL's own, so that the two compare at equal force),
-  and ``|S| <= M_s`` at the force demand (default 2: GM >= 6.0 dB,
-  PM >= 29 deg);
+  and ``|S| <= M_s`` at the force demand (default
+  :data:`DEFAULT_MAX_SENSITIVITY`, 1.307: GM >= 6 dB and PM >= 45 deg);
 * the box: each parameter within ``parameter_range`` of its start; ``k_d`` not
   below the rule's (37)-(38) value (the static correction for the largest load
   stays within half the travel); the washout below half the body mode (above
@@ -54,6 +54,7 @@ from ..synthesis.lyapunov_gradient import (
     disk_margins_of_peak,
     parametric_loop,
     road_shaped_plant,
+    sensitivity_peak_for,
     tune_parameters,
 )
 from ..synthesis.margins import Margins, loop_margins
@@ -61,10 +62,15 @@ from ..validation import check_number
 from . import design_rules as rules
 from .designs import IDEAL_PERIOD, OUTER_PERIOD, Design, build_design
 
-__all__ = ["FPLTuning", "fpl_tuning", "tune_fpl", "INDICATORS"]
+__all__ = ["FPLTuning", "fpl_tuning", "tune_fpl", "INDICATORS", "DEFAULT_MAX_SENSITIVITY"]
 
 INDICATORS = ("body_accel", "suspension_deflection", "dynamic_tire_load")
 """The three RMS indicators whose mean ratio to passive is the tuning objective."""
+
+DEFAULT_MAX_SENSITIVITY = sensitivity_peak_for(6.0, 45.0)
+"""``M_s = 1.307``: the disk ``|S| <= M_s`` guarantees the margin floor GM 6 dB, PM 45 deg
+(:class:`~suspension_ocp.synthesis.margin_floor.MarginFloor`'s default); the phase margin
+decides."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,7 +171,7 @@ def fpl_tuning(
     force_rms: float | None = None,
     max_deflection_rms: float | None = None,
     max_tire_load_rms: float | None = None,
-    max_sensitivity: float = 2.0,
+    max_sensitivity: float = DEFAULT_MAX_SENSITIVITY,
     parameter_range: float = 100.0,
     max_iterations: int = 200,
 ) -> FPLTuning:
@@ -192,7 +198,8 @@ def fpl_tuning(
     max_tire_load_rms : float, optional
         RMS dynamic tire load bound (N); default the static wheel load / 3.
     max_sensitivity : float
-        ``M_s``, the bound on ``|S|`` at the force demand (-), ``> 1``.
+        ``M_s``, the bound on ``|S|`` at the force demand (-), ``> 1``; default
+        :data:`DEFAULT_MAX_SENSITIVITY` (GM >= 6 dB, PM >= 45 deg).
     parameter_range : float
         Each parameter stays within ``[start / range, start * range]`` (-), ``> 1``.
     max_iterations : int
@@ -299,7 +306,7 @@ def tune_fpl(
     speed: float = 10.0,
     ideal_force: bool = False,
     force_rms: float | None = None,
-    max_sensitivity: float = 2.0,
+    max_sensitivity: float = DEFAULT_MAX_SENSITIVITY,
 ) -> Design:
     """The tuned FPL design for a vehicle: :func:`fpl_tuning`'s ``design``.
 
@@ -320,7 +327,8 @@ def tune_fpl(
     force_rms : float, optional
         RMS force budget (N); default the rule FPL's.
     max_sensitivity : float
-        Bound on ``|S|`` at the force demand (-).
+        Bound on ``|S|`` at the force demand (-), default
+        :data:`DEFAULT_MAX_SENSITIVITY`.
 
     Returns
     -------

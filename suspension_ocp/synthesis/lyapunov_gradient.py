@@ -60,6 +60,7 @@ __all__ = [
     "parametric_loop",
     "discrete_lyapunov",
     "disk_margins_of_peak",
+    "sensitivity_peak_for",
     "ParameterTuning",
     "tune_parameters",
 ]
@@ -180,20 +181,52 @@ def disk_margins_of_peak(max_sensitivity: float) -> tuple[float, float]:
 
     ``GM >= 20 log10(M_s / (M_s - 1))``, ``PM >= 2 asin(1 / (2 M_s))``: the
     Nyquist curve stays outside the disk of radius ``1 / M_s`` about ``-1``.
+    ``M_s = inf`` (no bound) guarantees nothing: ``(0, 0)``.
 
     Parameters
     ----------
     max_sensitivity : float
-        ``M_s`` (-), ``> 1``.
+        ``M_s`` (-), ``> 1`` or ``inf``.
 
     Returns
     -------
     tuple of float
     """
+    if isinstance(max_sensitivity, (int, float)) and max_sensitivity == math.inf:
+        return 0.0, 0.0
     ms = check_number("max_sensitivity", max_sensitivity, "-", error=SynthesisError)
     if ms <= 1.0:
         raise SynthesisError(f"max_sensitivity must be > 1 (|S| <= M_s); got {ms!r}")
     return 20.0 * math.log10(ms / (ms - 1.0)), math.degrees(2.0 * math.asin(0.5 / ms))
+
+
+def sensitivity_peak_for(gain_margin_db: float, phase_margin_deg: float) -> float:
+    """The largest ``M_s`` whose disk guarantees both margins (inf if neither asks for any).
+
+    The inverse of :func:`disk_margins_of_peak`: ``min(1 / (1 - 10^(-GM / 20)),
+    1 / (2 sin(PM / 2)))``. The floor GM 6 dB, PM 45 deg gives 1.307 (the
+    phase margin decides).
+
+    Parameters
+    ----------
+    gain_margin_db : float
+        Gain margin to guarantee (dB), ``>= 0``.
+    phase_margin_deg : float
+        Phase margin to guarantee (deg), in ``[0, 180)``.
+
+    Returns
+    -------
+    float
+    """
+    gm = check_number("gain_margin_db", gain_margin_db, "dB", error=SynthesisError,
+                      strict=False)
+    pm = check_number("phase_margin_deg", phase_margin_deg, "deg", error=SynthesisError,
+                      strict=False)
+    if pm >= 180.0:
+        raise SynthesisError(f"phase_margin_deg must be < 180 deg; got {pm!r}")
+    by_gain = math.inf if gm == 0 else 1.0 / (1.0 - 10.0 ** (-gm / 20.0))
+    by_phase = math.inf if pm == 0 else 0.5 / math.sin(math.radians(pm) / 2.0)
+    return min(by_gain, by_phase)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -515,7 +548,7 @@ def tune_parameters(
     bounds : mapping, optional
         ``{quantity: largest RMS}`` in SI units.
     max_sensitivity : float
-        ``M_s`` (-), ``> 1``.
+        ``M_s`` (-), ``> 1``; ``inf``: no sensitivity constraint.
     max_iterations : int
         IPOPT's iteration limit.
 
@@ -549,14 +582,16 @@ def tune_parameters(
     k = {q: i for i, q in enumerate(QUANTITIES)}
     j0 = sum(wq * rms0[q] for q, wq in weights.items())
     f = sum(wq * rms[k[q]] for q, wq in weights.items()) / j0 + nan_if_unstable
-    g = [rms[k[q]] / b for q, b in bounds.items()] + [rd * max_sensitivity**2]
+    g = [rms[k[q]] / b for q, b in bounds.items()]
+    if max_sensitivity != math.inf:
+        g.append(rd * max_sensitivity**2)
     n_b = len(bounds)
     solver = ca.nlpsol("tune_parameters", "ipopt", {"x": x, "f": f, "g": ca.vertcat(*g)}, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
         "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": int(max_iterations),
         "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-8,
     })
-    n_g = n_b + loop.frequencies.size
+    n_g = n_b + (loop.frequencies.size if max_sensitivity != math.inf else 0)
     start = time.perf_counter()
     sol = solver(x0=np.zeros(n), lbx=np.log(lo / theta0), ubx=np.log(hi / theta0),
                  lbg=np.concatenate([np.full(n_b, -np.inf), np.ones(n_g - n_b)]),
