@@ -1,0 +1,121 @@
+"""The tuned FPL: no worse than the rule FPL, within its constraints, confirmed in time.
+
+References: the stationary RMS of the built controllers' linearisations
+(:func:`~suspension_ocp.synthesis.covariance.controller_rms`, scipy), the
+margins of their loops (:func:`~suspension_ocp.synthesis.margins.loop_margins`,
+a 4000-point sweep), and Monte Carlo simulations of the nonlinear designs
+(fuzzy gains, saturations) on the ideal-force car. Every test here tunes
+(20-40 s of IPOPT and design building): all are slow.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from suspension_ocp.cli import main
+from suspension_ocp.road import iso8608_road
+from suspension_ocp.sim.simulate import simulate
+from suspension_ocp.studies.designs import Design
+from suspension_ocp.studies.fpl_tuning import DEFAULT_MAX_SENSITIVITY, INDICATORS, fpl_tuning
+from suspension_ocp.synthesis.covariance import controller_rms
+from suspension_ocp.synthesis.margins import loop_margins
+
+pytestmark = pytest.mark.slow
+
+ROAD = dict(roughness="C", speed=10.0)
+
+
+@pytest.fixture(scope="module")
+def tuned():
+    return fpl_tuning(ideal_force=True)
+
+
+def _objective(rms, passive):
+    return np.mean([rms[q] / passive[q] for q in INDICATORS])
+
+
+def test_the_tuned_fpl_is_no_worse_and_meets_its_constraints(tuned, tmp_path):
+    plant = tuned.plant
+    rule = controller_rms(plant, tuned.start.margin_controller.linearize(), **ROAD)
+    lin = tuned.design.margin_controller.linearize()
+    new = controller_rms(plant, lin, **ROAD)
+    passive = tuned.passive_rms
+    assert _objective(new, passive) <= _objective(rule, passive)
+    for q, bound in tuned.bounds.items():
+        assert new[q] <= bound * (1 + 1e-6), q
+    # the budget defaults to the rule FPL's own force: the comparison is at equal force
+    assert tuned.bounds["actuator_force"] == pytest.approx(rule["actuator_force"], rel=1e-9)
+    m = loop_margins(plant, lin)
+    assert m.closed_loop_stable
+    # |S| <= 1.307 on the tuner's 300-point grid; the dense sweep may find 1 % more
+    assert m.sensitivity_peak <= DEFAULT_MAX_SENSITIVITY * 1.01
+    assert m.phase_margin_deg >= 45.0 - 1.0
+    assert min(m.gain_margin_upper_db, -m.gain_margin_lower_db) >= 6.0
+    # the design file holds the tuned parameters and rebuilds the same controller
+    path = tuned.design.save(tmp_path / "tuned.toml")
+    again = Design.load(path)
+    assert again.spec.impedance == tuned.design.spec.impedance
+    assert again.spec.position_gains == tuned.design.spec.position_gains
+    np.testing.assert_allclose(np.asarray(again.margin_controller.linearize().A),
+                               np.asarray(lin.A), rtol=0, atol=1e-12)
+
+
+def _monte_carlo(design, seeds, duration=60.0, settle=5.0):
+    """RMS over each record after ``settle`` s, on the ideal-force car, road step 1 ms."""
+    v = design.spec.vehicle
+    rows = []
+    for seed in seeds:
+        road = iso8608_road("C", speed=10.0, duration=duration + settle, dt=1e-3, seed=seed,
+                            stationary_start=True)
+        res = simulate(design.plant, design.controller, road, dt=design.dt)
+        keep = res.time >= settle
+        # the stationary figures' tire load: without the white road-velocity term -c_t dz_r
+        load = (v.tire_stiffness * res.signal("tire_deflection")
+                + v.tire_damping * res.signal("wheel_velocity"))
+        series = {"body_accel": res.signal("body_accel"),
+                  "suspension_deflection": res.signal("suspension_deflection"),
+                  "dynamic_tire_load": load, "actuator_force": res.signal("actuator_force")}
+        rows.append({q: float(np.sqrt(np.mean((s[keep] - np.mean(s[keep])) ** 2)))
+                     for q, s in series.items()})
+    return {q: np.array([r[q] for r in rows]) for q in rows[0]}
+
+
+def test_monte_carlo_confirms_the_stationary_prediction(tuned):
+    """Eight 60 s records: each stationary RMS inside the 95 % interval of the mean.
+
+    The designs are simulated as they are (fuzzy gain scheduling, saturation),
+    the road is (9) sampled at 1 ms; the prediction is the linearised loop's.
+    With the same seeds (common random numbers), the tuned design also keeps
+    the stationary ordering against the rule FPL, seed by seed on average.
+    """
+    seeds = range(8)
+    t = stats.t.ppf(0.975, len(seeds) - 1)
+    pred = controller_rms(tuned.plant, tuned.design.margin_controller.linearize(), **ROAD)
+    mc = _monte_carlo(tuned.design, seeds)
+    for q, x in mc.items():
+        half = t * x.std(ddof=1) / np.sqrt(x.size)
+        assert abs(x.mean() - pred[q]) <= half, (q, x.mean(), pred[q], half)
+    mc_rule = _monte_carlo(tuned.start, seeds)
+    for q in INDICATORS:
+        predicted = np.sign(tuned.tuned_rms[q] - tuned.start_rms[q])
+        diff = mc[q] - mc_rule[q]
+        half = t * diff.std(ddof=1) / np.sqrt(diff.size)
+        assert np.sign(diff.mean()) == predicted and abs(diff.mean()) > half, q
+
+
+def test_the_cli_writes_a_design_file_simulate_runs(tmp_path, capsys):
+    out = tmp_path / "tuned"
+    assert main(["tune", "--design", "fpl", "--out", str(out)]) == 0
+    capsys.readouterr()
+    row = json.loads((out / "tuning.json").read_text(encoding="utf-8"))
+    assert row["meets_floor"]
+    assert row["objective"]["tuned"] <= row["objective"]["rule"]
+    design = Design.load(out / "design.toml")
+    assert not design.spec.ideal_force
+    assert design.spec.impedance.target_stiffness == pytest.approx(
+        row["parameters"]["target_stiffness [N/m]"]["tuned"], rel=1e-12)
+    assert main(["simulate", "--design", str(out / "design.toml"), "--duration", "2"]) == 0
