@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -173,6 +174,7 @@ def fpl_tuning(
     max_tire_load_rms: float | None = None,
     max_sensitivity: float = DEFAULT_MAX_SENSITIVITY,
     parameter_range: float = 100.0,
+    free: Sequence[str] | None = None,
     max_iterations: int = 200,
 ) -> FPLTuning:
     """Tune the FPL's impedance, position gains and washout by IPOPT on Lyapunov gradients.
@@ -202,6 +204,11 @@ def fpl_tuning(
         :data:`DEFAULT_MAX_SENSITIVITY` (GM >= 6 dB, PM >= 45 deg).
     parameter_range : float
         Each parameter stays within ``[start / range, start * range]`` (-), ``> 1``.
+    free : sequence of str, optional
+        The parameters tuned, names of
+        :data:`~suspension_ocp.control.fpl_linear.FPL_TUNABLE` with or without
+        their units (e.g. the impedance alone: ``("target_mass", "target_damping",
+        "target_stiffness")``); the others keep the rule's values. Default all.
     max_iterations : int
         IPOPT's iteration limit.
 
@@ -250,6 +257,15 @@ def fpl_tuning(
     lower[2] = theta0[2]  # k_d of (37)-(38): the least stiffness keeping z_sd in range
     upper[6] = min(upper[6], 0.5 * passive_body_mode_hz(v))
     upper[6] = max(upper[6], theta0[6])
+    if free is not None:
+        names = [n.split(" [")[0] for n in FPL_TUNABLE]
+        wanted = [str(n).split(" [")[0] for n in free]
+        unknown = [n for n in wanted if n not in names]
+        if unknown or not wanted:
+            raise ParameterError(f"free must name some of {', '.join(names)}; got {list(free)}")
+        for i, n in enumerate(names):
+            if n not in wanted:
+                lower[i] = upper[i] = theta0[i]
     result = tune_parameters(
         loop, theta0=theta0, lower=lower, upper=upper,
         objective={q: 1.0 / (len(INDICATORS) * passive[q]) for q in INDICATORS},
