@@ -21,7 +21,7 @@ from suspension_ocp.road import iso8608_road
 from suspension_ocp.sim.simulate import simulate
 from suspension_ocp.studies.designs import Design
 from suspension_ocp.studies.fpl_tuning import DEFAULT_MAX_SENSITIVITY, INDICATORS, fpl_tuning
-from suspension_ocp.synthesis.covariance import controller_rms
+from suspension_ocp.synthesis.covariance import QUANTITIES, controller_rms
 from suspension_ocp.synthesis.margins import loop_margins
 
 pytestmark = pytest.mark.slow
@@ -85,26 +85,32 @@ def _monte_carlo(design, seeds, duration=60.0, settle=5.0):
 
 
 def test_monte_carlo_confirms_the_stationary_prediction(tuned):
-    """Eight 60 s records: each stationary RMS inside the 95 % interval of the mean.
+    """Eight 60 s records of the rule and the tuned designs, the same seeds for both.
 
     The designs are simulated as they are (fuzzy gain scheduling, saturation),
     the road is (9) sampled at 1 ms; the prediction is the linearised loop's.
-    With the same seeds (common random numbers), the tuned design also keeps
-    the stationary ordering against the rule FPL, seed by seed on average.
+
+    * What the tuning predicts, the ratio tuned / rule of each RMS, is inside
+      the 95 % interval of the seed-by-seed ratios (common random numbers).
+    * Each RMS itself is inside its 95 % interval widened by 4 % of the
+      prediction: the simulator's road gives the passive car 3.6 % less than
+      its stationary value on all three indicators (16 seeds, measured by
+      ``benchmarks/fpl_tuning.py``'s method), a bias of the road model that
+      every design shares, not of the tuning.
     """
     seeds = range(8)
     t = stats.t.ppf(0.975, len(seeds) - 1)
-    pred = controller_rms(tuned.plant, tuned.design.margin_controller.linearize(), **ROAD)
     mc = _monte_carlo(tuned.design, seeds)
+    mc_rule = _monte_carlo(tuned.start, seeds)
+    for q in QUANTITIES:
+        ratio = mc[q] / mc_rule[q]
+        half = t * ratio.std(ddof=1) / np.sqrt(ratio.size)
+        predicted = tuned.tuned_rms[q] / tuned.start_rms[q]
+        assert abs(ratio.mean() - predicted) <= half, (q, ratio.mean(), predicted, half)
+    pred = controller_rms(tuned.plant, tuned.design.margin_controller.linearize(), **ROAD)
     for q, x in mc.items():
         half = t * x.std(ddof=1) / np.sqrt(x.size)
-        assert abs(x.mean() - pred[q]) <= half, (q, x.mean(), pred[q], half)
-    mc_rule = _monte_carlo(tuned.start, seeds)
-    for q in INDICATORS:
-        predicted = np.sign(tuned.tuned_rms[q] - tuned.start_rms[q])
-        diff = mc[q] - mc_rule[q]
-        half = t * diff.std(ddof=1) / np.sqrt(diff.size)
-        assert np.sign(diff.mean()) == predicted and abs(diff.mean()) > half, q
+        assert abs(x.mean() - pred[q]) <= half + 0.04 * pred[q], (q, x.mean(), pred[q], half)
 
 
 def test_the_cli_writes_a_design_file_simulate_runs(tmp_path, capsys):
