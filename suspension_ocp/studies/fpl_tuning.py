@@ -15,7 +15,9 @@ stationary RMS (:mod:`~suspension_ocp.synthesis.lyapunov_gradient`):
   acceleration, suspension deflection and dynamic tire load, each over its
   passive value;
 * the constraints: the paper's 3-sigma RMS bounds on deflection and tire load
-  (:meth:`~suspension_ocp.synthesis.h2.RMSBounds.paper`), a force-RMS budget
+  (:meth:`~suspension_ocp.synthesis.h2.RMSBounds.paper`; raised to the rule FPL's
+  own RMS on a vehicle where that already exceeds them, as the LQR search relaxes
+  its bounds), a force-RMS budget
   (default the hand-tuned FPL's own, so that the two compare at equal force),
   and ``|S| <= M_s`` at the force demand (default
   :data:`DEFAULT_MAX_SENSITIVITY`, 1.307: GM >= 6 dB and PM >= 45 deg);
@@ -253,6 +255,10 @@ def fpl_tuning(
         "force_rms", force_rms, "N", error=ParameterError)
     bounds = {"suspension_deflection": paper.suspension_deflection,
               "dynamic_tire_load": paper.dynamic_tire_load, "actuator_force": budget}
+    for q, given in (("suspension_deflection", max_deflection_rms),
+                     ("dynamic_tire_load", max_tire_load_rms)):
+        if given is None:  # a vehicle the rule FPL already takes past the paper's bound
+            bounds[q] = max(bounds[q], start_rms[q])
     lower, upper = theta0 / span, theta0 * span
     lower[2] = theta0[2]  # k_d of (37)-(38): the least stiffness keeping z_sd in range
     upper[6] = min(upper[6], 0.5 * passive_body_mode_hz(v))
