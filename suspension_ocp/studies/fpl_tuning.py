@@ -198,9 +198,11 @@ def fpl_tuning(
     force_rms : float, optional
         Budget of the RMS force demand (N); default the rule FPL's own.
     max_deflection_rms : float, optional
-        RMS suspension deflection bound (m); default the travel limit / 3.
+        RMS suspension deflection bound (m); default the travel limit / 3, or
+        the rule FPL's RMS if larger.
     max_tire_load_rms : float, optional
-        RMS dynamic tire load bound (N); default the static wheel load / 3.
+        RMS dynamic tire load bound (N); default the static wheel load / 3, or
+        the rule FPL's RMS if larger.
     max_sensitivity : float
         ``M_s``, the bound on ``|S|`` at the force demand (-), ``> 1``; default
         :data:`DEFAULT_MAX_SENSITIVITY` (GM >= 6 dB, PM >= 45 deg).
