@@ -26,6 +26,7 @@ from suspension_ocp.synthesis.lyapunov_gradient import (
     disk_margins_of_peak,
     parametric_loop,
     road_shaped_plant,
+    sensitivity_peak_for,
     tune_parameters,
 )
 from suspension_ocp.synthesis.margins import loop_margins
@@ -177,3 +178,15 @@ def test_bad_tuning_input_is_refused(setup, loop, kwargs, match):
         args["lower"], args["upper"] = np.ones(3) / 2, np.ones(3) * 2
     with pytest.raises(SynthesisError, match=match):
         tune_parameters(loop, **args)
+
+
+def test_the_sensitivity_bound_of_a_margin_floor_is_the_largest_disk_meeting_it():
+    ms = sensitivity_peak_for(6.0, 45.0)
+    gm, pm = disk_margins_of_peak(ms)
+    assert pm == pytest.approx(45.0, rel=1e-12)  # the phase margin decides
+    assert gm >= 6.0
+    assert ms == pytest.approx(1.0 / (2.0 * math.sin(math.radians(22.5))), rel=1e-12)
+    gm, pm = disk_margins_of_peak(sensitivity_peak_for(6.0, 10.0))
+    assert gm == pytest.approx(6.0, rel=1e-12) and pm >= 10.0  # the gain margin decides
+    assert sensitivity_peak_for(0.0, 0.0) == math.inf
+    assert disk_margins_of_peak(math.inf) == (0.0, 0.0)
