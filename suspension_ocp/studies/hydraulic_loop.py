@@ -16,6 +16,7 @@ force demand with :func:`~suspension_ocp.synthesis.margins.loop_margins`.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Sequence
 from typing import Any
@@ -29,13 +30,23 @@ from ..models.coupled import hydraulic_quarter_car
 from ..models.hydraulic.params import ActuatorParams
 from ..models.linear import LinearSystem
 from ..params import VehicleParams
-from ..synthesis.closed_loop import discrete_closed_loop, held_over
+from ..synthesis.lifted_margins import inner_closed_plant, lifted_loop_margins
 from ..synthesis.loop_plants import VehiclePolytope
 from ..synthesis.margin_h2 import MarginDesign
 from ..synthesis.margins import Margins, loop_margins
-from .designs import FORCE_LOOP_GAIN, FORCE_LOOP_PERIOD, OUTER_PERIOD
+from .designs import FORCE_LOOP_GAIN, FORCE_LOOP_PERIOD, OUTER_PERIOD, Design
 
-__all__ = ["force_demand_loop", "hydraulic_loop_margins", "design_loops", "worst_margins"]
+__all__ = ["force_demand_loop", "hydraulic_loop_margins", "design_loops", "worst_margins",
+           "design_hydraulic_margins", "HYDRAULIC_BREAKS", "ACTUATOR_VARIATIONS",
+           "robust_hydraulic_margins"]
+
+HYDRAULIC_BREAKS = ("spool command", "force demand")
+"""Where :func:`design_hydraulic_margins` breaks the hydraulic loop, in its order."""
+
+ACTUATOR_VARIATIONS = ("bulk_modulus", "supply_pressure", "port_area_gradient")
+"""Actuator parameters :func:`robust_hydraulic_margins` varies: the oil's bulk modulus
+``beta_e`` (air content, temperature), the supply pressure ``p_s`` (pump and accumulator)
+and the valve's port-area gradient ``w`` (the valve flow gain, wear and tolerance)."""
 
 
 @functools.lru_cache(maxsize=16)
@@ -67,8 +78,8 @@ def force_demand_loop(
     actuator = ActuatorParams.paper() if actuator is None else actuator
     plant = hydraulic_quarter_car(vehicle, actuator)
     inner = force_loop(plant, k_p=k_p, period=FORCE_LOOP_PERIOD)
-    closed = discrete_closed_loop(plant.linearize(), inner.linearize())
-    return held_over(closed, int(round(OUTER_PERIOD / FORCE_LOOP_PERIOD)))
+    return inner_closed_plant(plant.linearize(), inner.linearize(),
+                              int(round(OUTER_PERIOD / FORCE_LOOP_PERIOD)))
 
 
 def hydraulic_loop_margins(
@@ -178,3 +189,108 @@ def worst_margins(margins: Sequence[Margins]) -> dict[str, float]:
         "disk_margin": min(m.disk_margin for m in margins),
         "sensitivity_peak": max(m.sensitivity_peak for m in margins),
     }
+
+
+def _hydraulic_blocks(design: Design) -> tuple[Any, Any]:
+    if not isinstance(design, Design):
+        raise ControllerError(f"design must be a Design (build_design); got "
+                              f"{type(design).__name__}")
+    if design.name == "passive" or design.spec is None or design.spec.ideal_force:
+        raise ControllerError(
+            f"design {design.name!r} has no hydraulic loop to break: build an active design "
+            "on the hydraulic plant (build_design(name) with ideal_force=False)"
+        )
+    blocks = design.controller.blocks
+    if len(blocks) != 2:  # pragma: no cover - every hydraulic design is outer + force loop
+        raise ControllerError(f"design {design.name!r} is not an outer block and a force loop")
+    return blocks
+
+
+def _breaks(plant: Any, design: Design) -> list[tuple[str, Margins]]:
+    outer, inner = _hydraulic_blocks(design)
+    lin = plant.linearize()
+    what = f"linearised hydraulic {design.name} car"
+    spool = lifted_loop_margins(
+        lin, design.controller.linearize(),
+        loop=f"spool command of the {what} (valve input; outer and force loop sampled, "
+             f"uniform perturbation over the {design.controller.ticks} ticks)")
+    ratio = int(round(outer.period / inner.period))
+    demand = loop_margins(
+        inner_closed_plant(lin, inner.linearize(), ratio), outer.linearize(),
+        loop=f"force demand of the {what} (outer block, the force loop (27) closed)")
+    return [(HYDRAULIC_BREAKS[0], spool), (HYDRAULIC_BREAKS[1], demand)]
+
+
+def design_hydraulic_margins(design: Design) -> list[tuple[str, Margins]]:
+    """Margins of a hydraulic design at the loop that runs, broken at the spool and the demand.
+
+    The hydraulic plant is linearised at its equilibrium (``Plant.linearize()``,
+    CasADi Jacobians) and the controller at its operating point
+    (``Controller.linearize()``), with the simulator's sampling: the outer
+    block every ``OUTER_PERIOD`` and the force loop every ``FORCE_LOOP_PERIOD``,
+    commands held (zero-order hold), each measurement taken under the command
+    still applied.
+
+    * ``"spool command"``: the valve input, every tick of the multi-rate
+      cascade perturbed alike
+      (:func:`~suspension_ocp.synthesis.lifted_margins.lifted_loop_margins`);
+      its gain margin is the valve-gain factor the loop tolerates.
+    * ``"force demand"``: the outer block's command, the plant closed by the
+      force loop and held over the outer period
+      (:func:`~suspension_ocp.synthesis.lifted_margins.inner_closed_plant`,
+      :func:`~suspension_ocp.synthesis.margins.loop_margins`).
+
+    Parameters
+    ----------
+    design : Design
+        An active design on the hydraulic plant (``build_design(name)``).
+
+    Returns
+    -------
+    list of (str, Margins)
+        One per break, names :data:`HYDRAULIC_BREAKS`.
+    """
+    _hydraulic_blocks(design)
+    return _breaks(design.plant, design)
+
+
+def robust_hydraulic_margins(
+    design: Design,
+    *,
+    factors: Sequence[float] = (0.8, 1.2),
+) -> list[tuple[str, list[tuple[str, Margins]]]]:
+    """The design's controller on actuators varied one parameter at a time.
+
+    The controller is the design's, unchanged (it keeps its model of the
+    nominal actuator); the plant is the hydraulic car with one of
+    :data:`ACTUATOR_VARIATIONS` multiplied by each factor, linearised at its
+    own equilibrium.
+
+    Parameters
+    ----------
+    design : Design
+        An active design on the hydraulic plant.
+    factors : sequence of float
+        Multipliers (> 0) of each parameter; default -20 % and +20 %.
+
+    Returns
+    -------
+    list of (str, list of (str, Margins))
+        ``("<parameter> x<factor>", design_hydraulic_margins-like list)`` per
+        variation, the nominal first (``"nominal"``).
+    """
+    _hydraulic_blocks(design)
+    factors = list(factors)
+    for f in factors:
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not f > 0 \
+                or f != f or f == float("inf"):
+            raise ControllerError(f"factors must be finite numbers > 0; got {f!r}")
+    spec = design.spec
+    out = [("nominal", _breaks(design.plant, design))]
+    for name in ACTUATOR_VARIATIONS:
+        for f in factors:
+            act = dataclasses.replace(spec.actuator,
+                                      **{name: f * getattr(spec.actuator, name)})
+            plant = hydraulic_quarter_car(spec.vehicle, act, tire=spec.tire)
+            out.append((f"{name} x{f:g}", _breaks(plant, design)))
+    return out
