@@ -17,6 +17,7 @@ from typing import Any
 from .control.base import Controller
 from .exceptions import SuspensionOCPError
 from .studies.designs import Design
+from .studies.hydraulic_loop import design_hydraulic_margins
 from .synthesis.margins import Margins, MarginTable, loop_margins, margin_check
 
 __all__ = ["assert_margins"]
@@ -30,6 +31,7 @@ def assert_margins(
     min_delay_margin_ms: float | None = 5.0,
     max_sensitivity_peak: float | None = None,
     period: float | None = None,
+    loop: str = "outer",
 ) -> None:
     """Raise ``AssertionError`` listing every margin below its requirement.
 
@@ -58,6 +60,13 @@ def assert_margins(
         Largest acceptable ``Ms``; default: not checked.
     period : float or None
         Sampling period (s) used when the margins are computed here.
+    loop : str
+        For a ``Design``: ``"outer"`` (default) its outer controller on the
+        ideal-force car, broken at the force command; ``"hydraulic"`` the
+        design on the hydraulic car, broken at the spool command and at the
+        force demand
+        (:func:`~suspension_ocp.studies.hydraulic_loop.design_hydraulic_margins`),
+        every break checked.
 
     Raises
     ------
@@ -78,6 +87,17 @@ def assert_margins(
                     f"sprung mass {row.sprung_mass:g} kg (x{row.sprung_mass_factor:g}), "
                     f"{row.speed:g} m/s: {msg}"
                 )
+    elif loop not in ("outer", "hydraulic"):
+        raise SuspensionOCPError(f"loop must be 'outer' or 'hydraulic'; got {loop!r}")
+    elif loop == "hydraulic":
+        if not isinstance(design_or_margins, Design):
+            raise SuspensionOCPError(
+                "loop='hydraulic' needs a Design on the hydraulic plant (build_design(name)); "
+                f"got {type(design_or_margins).__name__}"
+            )
+        problems = [f"{where}: {msg}"
+                    for where, m in design_hydraulic_margins(design_or_margins)
+                    for msg in margin_check(m, **requirements)]
     else:
         problems = margin_check(_margins_of(design_or_margins, period), **requirements)
     if problems:

@@ -121,6 +121,8 @@ CASES = [
     ("unknown name", "simulate --spede 10", "--spede"),
     ("unknown name", "simulate --sensor-noise bodyaccel=0.1", "bodyaccel"),
     ("unknown name", "margins --road file:x.csv", "--road"),
+    ("unknown name", "margins --loop spool", "--loop"),
+    ("unknown name", "margins --loop", "--loop"),
     ("unknown name", "tune --road file:x.csv", "--road"),
     ("unknown name", "export --road iso-z", "--road"),
     ("unknown name", "export --controller mpc", "--controller"),
@@ -138,6 +140,9 @@ CASES = [
     ("conflict", "simulate --sensor-noise body_accel=1,body_accel=2", "twice"),
     ("conflict", "simulate --sensor-noise body_accel:0.5", "name=std"),
     ("conflict", "margins --controller passive", "active controller"),
+    ("conflict", "margins --loop hydraulic --controller passive", "active controller"),
+    ("out of range", "margins --loop hydraulic --min-delay-margin-ms -1",
+     "--min-delay-margin-ms"),
     ("conflict", "export --controller passive", "no controller"),
     ("conflict", "actuator", "nothing to do"),
     # --- input files: missing, not a file, not UTF-8, malformed, wrong values

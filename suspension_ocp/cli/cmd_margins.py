@@ -20,7 +20,20 @@ from .common import (
     vehicle_label,
 )
 
-__all__ = ["register", "run", "active_design"]
+__all__ = ["register", "run", "active_design", "LOOPS"]
+
+LOOPS = ("outer", "hydraulic")
+"""Loops ``margins --loop`` analyses: ``outer`` the outer controller on the ideal-force quarter
+car, broken at the force command (the default, as before); ``hydraulic`` the design that runs,
+on the hydraulic car linearised at its operating point, broken at the spool command and at the
+force demand."""
+
+OUTER_DELAY_FLOOR_MS = 5.0
+"""Default delay-margin floor of the outer loop (ms): a few samples of the 1 kHz controller."""
+
+HYDRAULIC_DELAY_FLOOR_MS = 1.0
+"""Default delay-margin floor of the hydraulic loop (ms): two periods of the force loop
+(docs/design-rules.md, "Margins at the loop that runs")."""
 
 
 def register(sub: Any, design_names: Sequence[str]) -> None:
@@ -35,8 +48,16 @@ def register(sub: Any, design_names: Sequence[str]) -> None:
     """
     mar = sub.add_parser("margins", help="stability margins of a design; exit 1 if a bound "
                                           "is violated",
-                         description="Stability margins at the force command; exit status 1 "
-                                     "if one is below its bound.")
+                         description="Stability margins of a design's loop; exit status 1 "
+                                     "if one is below its bound. --loop outer (default): the "
+                                     "outer controller on the ideal-force car, broken at the "
+                                     "force command; --loop hydraulic: the design on the "
+                                     "hydraulic car, broken at the spool command and at the "
+                                     "force demand.")
+    mar.add_argument("--loop", default="outer", type=str.lower, choices=LOOPS,
+                     help="which loop: outer (ideal-force car, force command) or hydraulic "
+                          "(spool command and force demand of the hydraulic car); default "
+                          "outer")
     mar.add_argument("--controller", default=None, choices=design_names,
                      help="active design (passive has no loop); default lqg (or the design "
                           "file's)")
@@ -48,17 +69,22 @@ def register(sub: Any, design_names: Sequence[str]) -> None:
     mar.add_argument("--min-phase-margin-deg", type=real("deg", minimum=0.0, strict=False),
                      default=45.0, help="required phase margin [deg]")
     mar.add_argument("--min-delay-margin-ms", type=real("ms", minimum=0.0, strict=False),
-                     default=5.0, help="required delay margin [ms]")
+                     default=None, help="required delay margin [ms]; default "
+                                        f"{OUTER_DELAY_FLOOR_MS:g} (outer loop) or "
+                                        f"{HYDRAULIC_DELAY_FLOOR_MS:g} (hydraulic loop)")
     mar.add_argument("--max-sensitivity-peak", type=real("", minimum=1.0, strict=False),
                      default=None, help="largest acceptable sensitivity peak Ms (>= 1); "
                                         "default not checked")
     mar.add_argument("--robust", action="store_true",
-                     help="also check sprung mass -30 %% .. +30 %% and the Figure 8 speeds")
+                     help="also check sprung mass -30 %% .. +30 %% and the Figure 8 speeds "
+                          "(outer loop), or the actuator's bulk modulus, supply pressure and "
+                          "valve gain -20 %% and +20 %% (hydraulic loop)")
     mar.set_defaults(func=run)
 
 
-def active_design(args: argparse.Namespace, speed: float | None = None) -> Any:
-    """The outer loop of ``--controller`` (or the design file's) on the ideal-force car.
+def active_design(args: argparse.Namespace, speed: float | None = None,
+                  ideal_force: bool = True) -> Any:
+    """The design of ``--controller`` (or the design file's), on the ideal-force car by default.
 
     Parameters
     ----------
@@ -66,6 +92,8 @@ def active_design(args: argparse.Namespace, speed: float | None = None) -> Any:
         The parsed command line.
     speed : float, optional
         Design speed (m/s) instead of the command's (the robustness grid).
+    ideal_force : bool
+        Build it on the ideal-force car (the outer loop) or on the hydraulic car.
 
     Returns
     -------
@@ -80,14 +108,46 @@ def active_design(args: argparse.Namespace, speed: float | None = None) -> Any:
                                  "the passive suspension has no loop to break")
     fixed_by_design(args, "speed", "road")
     if spec is not None:
-        return study_design(name, design=spec, ideal_force=True, road_class=spec.road_class,
+        return study_design(name, design=spec, ideal_force=ideal_force,
+                            road_class=spec.road_class,
                             speed=spec.speed if speed is None else speed)
     design_speed = speed if speed is not None else (10.0 if args.speed is None else args.speed)
     from .common import actuator
 
     return study_design(name, vehicle=vehicle(args), actuator=actuator(args),
                         speed=design_speed, road_class=design_road(args, quiet=speed is not None),
-                        ideal_force=True)
+                        ideal_force=ideal_force)
+
+
+def _run_hydraulic(args: argparse.Namespace, bounds: dict[str, Any]) -> list[str]:
+    from ..studies.hydraulic_loop import design_hydraulic_margins, robust_hydraulic_margins
+    from ..synthesis.margins import margin_check
+
+    design = active_design(args, ideal_force=False)
+    print(f"{design.name}: the design that runs, on the hydraulic car linearised at its "
+          f"operating point (outer block every {design.controller.period * 1e3:g} ms, force "
+          f"loop every {design.controller.tick_period * 1e3:g} ms, k_p = "
+          f"{design.spec.force_loop_gain:.4g} 1/s; designed for class "
+          f"{design.spec.road_class} at {design.spec.speed:g} m/s; vehicle "
+          f"{vehicle_label(args)})")
+    violations = []
+    for where, m in design_hydraulic_margins(design):
+        print(f"\nbreak at the {where}:")
+        print(m.summary())
+        violations += [f"{where}: {v}" for v in margin_check(m, **bounds)]
+    if args.robust:
+        print("\nrobustness: the design's controller on the actuator varied one parameter at "
+              "a time (valve gain: port_area_gradient)")
+        print(f"{'actuator':<26}{'break':<15}{'GM- (dB)':>10}{'GM+ (dB)':>10}{'PM (deg)':>10}"
+              f"{'DM (ms)':>10}")
+        for label, rows in robust_hydraulic_margins(design)[1:]:
+            for where, m in rows:
+                print(f"{label:<26}{where:<15}{m.gain_margin_lower_db:>10.2f}"
+                      f"{m.gain_margin_upper_db:>10.2f}{m.phase_margin_deg:>10.2f}"
+                      f"{m.delay_margin_ms:>10.3f}"
+                      + ("" if m.closed_loop_stable else "  UNSTABLE"))
+                violations += [f"{label}, {where}: {v}" for v in margin_check(m, **bounds)]
+    return violations
 
 
 def run(args: argparse.Namespace) -> int:
@@ -106,10 +166,16 @@ def run(args: argparse.Namespace) -> int:
     from ..models.quarter_car import quarter_car
     from ..synthesis.margins import loop_margins, margin_check, robust_margins
 
+    hydraulic = args.loop == "hydraulic"
+    delay = args.min_delay_margin_ms
+    if delay is None:
+        delay = HYDRAULIC_DELAY_FLOOR_MS if hydraulic else OUTER_DELAY_FLOOR_MS
     bounds = dict(min_gain_margin_db=args.min_gain_margin_db,
                   min_phase_margin_deg=args.min_phase_margin_deg,
-                  min_delay_margin_ms=args.min_delay_margin_ms,
+                  min_delay_margin_ms=delay,
                   max_sensitivity_peak=args.max_sensitivity_peak)
+    if hydraulic:
+        return _report(_run_hydraulic(args, bounds))
     design = active_design(args)
     margins = loop_margins(design.margin_plant, design.margin_controller.linearize(),
                            loop="force command of the ideal-force quarter car")
@@ -134,6 +200,10 @@ def run(args: argparse.Namespace) -> int:
         for row in table.rows:
             violations += [f"m_s x{row.sprung_mass_factor:g}, {row.speed:g} m/s: {v}"
                            for v in margin_check(row.margins, **bounds)]
+    return _report(violations)
+
+
+def _report(violations: list[str]) -> int:
     if violations:
         print("\nFAILED margin check:")
         for v in violations:

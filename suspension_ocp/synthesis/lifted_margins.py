@@ -267,8 +267,9 @@ def lifted_loop_margins(
         down = _crossings(rho_gain, np.linspace(0.0, -4.0, _N_GAIN))
         if down:
             gm_lo, w_lo = 20.0 * down[0], abs(u.crossing_frequency(10.0 ** down[0]))
-        elif u.rho(0.0) >= 1.0:  # unstable open loop, stabilised below 1e-4
-            gm_lo = -80.0
+        elif u.rho(0.0) > 1.0 + 1e-12:  # unstable open loop, already stable at 1e-4
+            g = sopt.brentq(lambda x: u.rho(x) - 1.0, 0.0, 1e-4, xtol=1e-300, rtol=1e-10)
+            gm_lo, w_lo = 20.0 * math.log10(g), abs(u.crossing_frequency(g))
 
     def outside(theta: float) -> int:
         return int(np.sum(np.abs(u.eig(np.exp(-1j * theta))) >= 1.0))

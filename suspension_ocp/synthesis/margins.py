@@ -151,9 +151,10 @@ class Margins:
             f"loop broken at the {self.loop} ({kind}); closed loop "
             + ("stable" if self.closed_loop_stable else "UNSTABLE"),
             f"  gain margin        {self.gain_margin_lower_db:+8.2f} dB / "
-            f"{self.gain_margin_upper_db:+8.2f} dB",
-            f"  phase margin       {self.phase_margin_deg:8.2f} deg at "
-            f"{self.gain_crossover_frequency:.4g} rad/s",
+            f"{self.gain_margin_upper_db:+8.2f} dB (phase crossovers "
+            f"{self.lower_gain_frequency:.4g} / {self.upper_gain_frequency:.4g} rad/s)",
+            f"  phase margin       {self.phase_margin_deg:8.2f} deg (gain crossover "
+            f"{self.gain_crossover_frequency:.4g} rad/s)",
             f"  delay margin       {self.delay_margin_ms:8.3f} ms",
             f"  sensitivity peak   {self.sensitivity_peak:8.3f} at "
             f"{self.sensitivity_peak_frequency:.4g} rad/s",
