@@ -172,3 +172,75 @@ def test_inner_closed_plant_measures_under_the_previous_command():
     # x = 1 - exp(-0.3) (ZOH of x' = -x + 1) and u_prev = 1
     x1 = sys.A @ np.zeros(sys.n_states) + sys.B[:, 0]
     assert float(sys.C[0] @ x1) == pytest.approx(1 - math.exp(-0.3) + 1.0, rel=1e-12)
+
+
+# ------------------------------------------------- the hydraulic designs (slow: builds)
+
+
+@pytest.fixture(scope="module")
+def truck_designs():
+    from suspension_ocp.studies.designs import build_design
+
+    return {name: build_design(name) for name in ("lqr", "lqg", "fpl")}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["lqr", "lqg", "fpl"])
+def test_truck_designs_meet_the_floor_at_the_hydraulic_loop(truck_designs, name):
+    from suspension_ocp.cli.cmd_margins import HYDRAULIC_DELAY_FLOOR_MS
+    from suspension_ocp.studies.hydraulic_loop import HYDRAULIC_BREAKS, design_hydraulic_margins
+    from suspension_ocp.testing import assert_margins
+
+    breaks = design_hydraulic_margins(truck_designs[name])
+    assert [w for w, _ in breaks] == list(HYDRAULIC_BREAKS)
+    for _, m in breaks:
+        assert m.closed_loop_stable
+    assert_margins(truck_designs[name], loop="hydraulic", min_gain_margin_db=6.0,
+                   min_phase_margin_deg=45.0, min_delay_margin_ms=HYDRAULIC_DELAY_FLOOR_MS)
+
+
+@pytest.mark.slow
+def test_spool_gain_margin_is_the_valve_gain_the_design_tolerates(truck_designs):
+    # independent path: the design's lifted controller scaled by the margin, closed around
+    # the hydraulic plant by discrete_closed_loop (the simulator's multi-rate timing)
+    from suspension_ocp.studies.hydraulic_loop import design_hydraulic_margins
+
+    d = truck_designs["lqr"]
+    (_, spool), _ = design_hydraulic_margins(d)
+    g = 10 ** (spool.gain_margin_upper_db / 20)
+    plant, ctrl = d.plant.linearize(), d.controller.linearize()
+    assert discrete_closed_loop(plant, ctrl).is_stable()
+    for f, stable in ((0.999, True), (1.001, False)):
+        scaled = dataclasses.replace(ctrl, C=ctrl.C * g * f, D=ctrl.D * g * f,
+                                     F=ctrl.F * g * f)
+        assert discrete_closed_loop(plant, scaled).is_stable() == stable
+
+
+@pytest.mark.slow
+def test_force_demand_break_closed_loop_matches_the_full_loop(truck_designs):
+    # the force-demand break's nominal closed loop is the design's whole closed loop: the
+    # same nonzero eigenvalues as discrete_closed_loop of the plant and the lifted cascade
+    from suspension_ocp.studies.hydraulic_loop import design_hydraulic_margins
+
+    d = truck_designs["lqg"]
+    _, (_, demand) = design_hydraulic_margins(d)
+    full = discrete_closed_loop(d.plant.linearize(), d.controller.linearize()).poles()
+    ours = demand.closed_loop_poles
+
+    def nonzero(p):
+        return np.sort_complex(p[np.abs(p) > 1e-9])
+
+    assert np.allclose(nonzero(ours), nonzero(full), atol=1e-7)
+
+
+@pytest.mark.slow
+def test_margins_cli_hydraulic_loop_exit_0_for_the_truck(capsys):
+    from suspension_ocp.cli import main
+
+    for name in ("lqr", "lqg", "fpl"):
+        code = main(["margins", "--loop", "hydraulic", "--controller", name,
+                     "--min-gain-margin-db", "6", "--min-phase-margin-deg", "45"])
+        out = capsys.readouterr().out
+        assert code == 0, out
+        assert "break at the spool command" in out and "break at the force demand" in out
+        assert "gain crossover" in out and "phase crossovers" in out and "ms" in out
