@@ -232,7 +232,8 @@ class ParamsBase:
         return cls.from_dict(tables.get(cls.toml_table, {}))
 
 
-PARAMETER_TABLES = ("vehicle", "actuator", "impedance", "fuzzy_pid", "lqr_weights", "design")
+PARAMETER_TABLES = ("vehicle", "actuator", "impedance", "fuzzy_pid", "lqr_weights",
+                    "state_feedback", "design")
 """Tables a parameter or design file of the package may hold."""
 
 

@@ -339,3 +339,30 @@ def test_every_design_command_takes_vehicle_and_design():
         args = parser.parse_args([command, "--vehicle", "car"])
         assert args.vehicle == "car"
         assert parser.parse_args([command, "--design", "d.toml"]).design == "d.toml"
+
+
+@pytest.mark.slow
+def test_tune_save_design_then_simulate_design_round_trip(capsys, tmp_path):
+    """Issue 14 item 5: a returned design saved as a design file runs with simulate --design.
+
+    References: the tuned gain (tune --json) is the gain in the file, read by the standard
+    library's tomllib; the simulated RMS body acceleration on a 10 s class C record is
+    within 10 % of the tuner's stationary RMS (an independent covariance computation on the
+    lag model; the scatter of a 10 s record is a few per cent)."""
+    import tomllib
+
+    path = tmp_path / "tuned.toml"
+    code, out, err = run(capsys, "tune", "--save-design", str(path), "--json")
+    assert code == 0, err
+    rows = json.loads(out)
+    assert f"wrote {path}" in err
+    raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    assert raw["design"]["controller"] == "lqr"
+    K = rows[0]["K"]
+    assert [raw["state_feedback"][k] for k in ("suspension_deflection", "tire_deflection",
+                                                "body_velocity", "wheel_velocity")] == K[:4]
+    code, out, err = run(capsys, "simulate", "--design", str(path), "--json")
+    assert code == 0, err
+    m = json.loads(out)
+    assert m["settings"]["controller"] == "lqr" and not m["settings"]["ideal_force"]
+    assert m["rms_body_accel"] == pytest.approx(rows[0]["rms_body_accel"], rel=0.10)

@@ -171,3 +171,33 @@ def test_vehicle_files_refuse_controller_tables_and_check_a_given_actuator(tmp_p
     assert any("35.1 x the static load" in str(w.message) for w in record)
     assert any("20 % of the actuator's envelope" in str(w.message) for w in record)
     assert any("35.1 x the static load" in n for n in d.notes)
+
+
+def test_a_state_feedback_gain_round_trips_and_is_what_the_controller_runs(tmp_path):
+    from suspension_ocp.studies.design_file import StateFeedbackGain
+
+    gain = StateFeedbackGain(suspension_deflection=-1.8e6, tire_deflection=2.8e5,
+                             body_velocity=3.5e5, wheel_velocity=1.5e4)
+    d = build_design("lqr", gain=gain, ideal_force=True)
+    assert d.spec.weights is None and d.spec.gain == gain
+    path = d.save(tmp_path / "gain.toml")
+    raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    assert raw["state_feedback"] == dataclasses.asdict(gain) and "lqr_weights" not in raw
+    loaded = Design.load(path)
+    assert loaded.spec == d.spec
+    _same_steps(d.controller, loaded.controller, np.random.default_rng(3))
+    # u = -K x: a suspension deflection of 1 mm from equilibrium commands -K[0] * 1e-3 N
+    outer = loaded.margin_controller
+    y = outer.y_op.copy()
+    y[outer.measurement_names.index("suspension_deflection [m]")] += 1e-3
+    _, u, _ = outer(outer.x0, y, np.zeros(len(outer.reference_names)))
+    assert float(np.ravel(u)[0]) == pytest.approx(1.8e6 * 1e-3, rel=1e-12)
+    with pytest.raises(ControllerError, match="not both"):
+        build_design("lqr", gain=gain, weights=dict(q1=1, q2=1, q3=1, q4=1, r=1))
+    with pytest.raises(ControllerError, match="not used by the 'lqg'"):
+        build_design("lqg", gain=gain)
+    text = path.read_text(encoding="utf-8") + "\n[lqr_weights]\nq1 = 1.0\nq2 = 1.0\nq3 = 1.0\n" \
+        "q4 = 1.0\nr = 1.0\n"
+    (tmp_path / "both.toml").write_text(text, encoding="utf-8")
+    with pytest.raises(ParameterError, match="not both"):
+        read_design_file(tmp_path / "both.toml")

@@ -7,7 +7,7 @@ import json
 import sys
 from typing import Any
 
-from ..outputs import atomic_directory, check_output_dir
+from ..outputs import atomic_directory, check_output_dir, check_output_file
 from .common import (
     TUNE_WRITER,
     add_design_road,
@@ -76,6 +76,9 @@ def register(sub: Any) -> None:
     tun.add_argument("--out", default=None, metavar="DIR",
                      help="folder for designs.json/csv (and pareto.csv/png with --pareto; "
                           "replaced as a whole); default results/tuning with --pareto")
+    tun.add_argument("--save-design", default=None, metavar="FILE.toml",
+                     help="write the first returned design as a design file (the lqr design "
+                          "with this gain), for simulate/margins --design FILE")
     tun.set_defaults(func=run)
 
 
@@ -105,6 +108,8 @@ def run(args: argparse.Namespace) -> int:
     from ..synthesis.margin_floor import MarginFloor
     from ..synthesis.margin_h2 import margin_h2_design
 
+    save = (check_output_file("--save-design", args.save_design, suffixes=(".toml",))
+            if args.save_design else None)
     out = None
     if args.out is not None or args.pareto:
         out = check_output_dir("--out", args.out or "results/tuning", command=TUNE_WRITER)
@@ -265,4 +270,37 @@ def run(args: argparse.Namespace) -> int:
     if not returned:
         print("no design meets the margin floor; relax a bound or the floor", file=sys.stderr)
         return 1
+    if save is not None:
+        _save_design(save, returned[0], n_car=len(car_states), vehicle=vehicle,
+                     actuator=actuator, speed=speed, road_class=road_class, loop=args.loop,
+                     log=log)
     return 0
+
+
+def _save_design(path: Any, returned: tuple, *, n_car: int, vehicle: Any, actuator: Any,
+                 speed: float, road_class: str, loop: str, log: Any) -> None:
+    """Write a returned design as the ``lqr`` design running its gain (a design file)."""
+    import numpy as np
+
+    from ..exceptions import SuspensionOCPError
+    from ..studies.design_file import StateFeedbackGain
+    from ..studies.designs import FORCE_LOOP_GAIN, build_design
+
+    name, d = returned[0], returned[1]
+    K = np.asarray(d.K, dtype=float)
+    if np.any(K[:, n_car:] != 0.0):
+        raise SuspensionOCPError(
+            f"--save-design: design {name!r} feeds back the force loop's lag state "
+            f"(K = {K.ravel().tolist()}), which the lqr design does not measure; a design "
+            "file holds a gain over the car's four states only"
+        )
+    gain = StateFeedbackGain(*(float(k) for k in K[0, :n_car]))
+    hydraulic = loop == "hydraulic"
+    # the tuner's lag was 1/FORCE_LOOP_GAIN: the saved design runs that force loop
+    design = build_design("lqr", vehicle=vehicle, actuator=actuator, speed=speed,
+                          road_class=road_class, ideal_force=not hydraulic, gain=gain,
+                          force_loop_gain=FORCE_LOOP_GAIN if hydraulic else None)
+    design.save(path)
+    print(f"wrote {path} (design {name!r} as the lqr design with its gain"
+          + (f", force loop k_p = {FORCE_LOOP_GAIN:g} 1/s as tuned" if hydraulic else
+             ", ideal force") + f"); simulate --design {path}", file=log)

@@ -10,6 +10,7 @@ writes one)::
     [vehicle]                # VehicleParams, every field
     [actuator]               # ActuatorParams, every field
     [lqr_weights]            # q1..q4, r of (30)-(31) in their units (lqr, lqg, fpl)
+    [state_feedback]         # a gain K over the car's state (lqr), instead of the weights
     [impedance]              # ImpedanceParams (fpl)
     [fuzzy_pid]              # FuzzyPIDGains (fpl)
 
@@ -54,6 +55,7 @@ __all__ = [
     "VEHICLE_NAMES",
     "DESIGN_KEYS",
     "LQRWeights",
+    "StateFeedbackGain",
     "DesignSpec",
     "VehicleSource",
     "load_vehicle",
@@ -109,6 +111,43 @@ class LQRWeights(ParamsBase):
     """Wheel velocity weight (s^2/m^2)."""
     r: float = quantity("1/N^2", "(30): control weight")
     """Control weight (1/N^2)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class StateFeedbackGain(ParamsBase):
+    """A state-feedback gain ``u = -K x`` over the quarter car's state (3), in its units.
+
+    The ``lqr`` design runs it instead of the LQR of ``[lqr_weights]`` (e.g. a
+    design ``suspension-ocp tune`` returned, ``tune --save-design``). Signs
+    are free.
+
+    Attributes
+    ----------
+    suspension_deflection : float
+        Gain on ``x_s - x_u`` (N/m).
+    tire_deflection : float
+        Gain on ``x_u - z_r`` (N/m).
+    body_velocity : float
+        Gain on the body velocity (N s/m).
+    wheel_velocity : float
+        Gain on the wheel velocity (N s/m).
+    """
+
+    toml_table: ClassVar[str] = "state_feedback"
+
+    suspension_deflection: float = quantity("N/m", "K[0] of u = -K x", minimum=None)
+    """Gain on the suspension deflection (N/m)."""
+    tire_deflection: float = quantity("N/m", "K[1] of u = -K x", minimum=None)
+    """Gain on the tire deflection (N/m)."""
+    body_velocity: float = quantity("N s/m", "K[2] of u = -K x", minimum=None)
+    """Gain on the body velocity (N s/m)."""
+    wheel_velocity: float = quantity("N s/m", "K[3] of u = -K x", minimum=None)
+    """Gain on the wheel velocity (N s/m)."""
+
+    def as_row(self) -> list[float]:
+        """``K`` as a list in the state order (3)."""
+        return [self.suspension_deflection, self.tire_deflection, self.body_velocity,
+                self.wheel_velocity]
 
 
 def params_from_table(kind: type[ParamsBase], data: Any, where: str) -> Any:
@@ -195,6 +234,8 @@ class DesignSpec:
         The FPL's washout corner (Hz).
     force_loop_gain : float or None
         ``k_p`` of the force loop (27) (1/s), hydraulic active designs.
+    gain : StateFeedbackGain or None
+        A gain the ``lqr`` design runs instead of its LQR (then ``weights`` is None).
     """
 
     name: str
@@ -209,6 +250,7 @@ class DesignSpec:
     position_gains: FuzzyPIDGains | None = None
     washout_frequency: float | None = None
     force_loop_gain: float | None = None
+    gain: StateFeedbackGain | None = None
 
     def build_arguments(self) -> dict[str, Any]:
         """Keyword arguments of ``build_design(name, **...)`` that rebuild this design."""
@@ -222,6 +264,8 @@ def _design_uses(name: str, ideal_force: bool) -> set[str]:
     used = {"design", "vehicle", "actuator"}
     if name in ("lqr", "lqg", "fpl"):
         used.add("lqr_weights")
+        if name == "lqr":
+            used.add("state_feedback")
         if not ideal_force:
             used.add("force_loop_gain")
     if name == "fpl":
@@ -259,7 +303,7 @@ def write_design_file(path: str | Path, spec: DesignSpec) -> Path:
         lines.append(f"{line}  # {DESIGN_KEYS[key]}" if key in DESIGN_KEYS else line)
     tables: list[ParamsBase] = [spec.vehicle]
     for item in (spec.actuator, None if spec.weights is None else LQRWeights(**spec.weights),
-                 spec.impedance, spec.position_gains):
+                 spec.gain, spec.impedance, spec.position_gains):
         if item is not None:
             tables.append(item)
     body = write_toml(path, *tables).read_text(encoding="utf-8")
@@ -346,6 +390,11 @@ def read_design_file(path: str | Path) -> DesignSpec:
                 f"{', '.join(tables_used)}); remove it"
             )
     weights = None
+    if "lqr_weights" in data and "state_feedback" in data:
+        raise ParameterError(
+            f"{where}: the {name!r} design takes [lqr_weights] or [state_feedback] (a gain), "
+            "not both; remove one"
+        )
     if "lqr_weights" in data:
         weights = params_from_table(LQRWeights, data["lqr_weights"], where).to_dict()
     return DesignSpec(
@@ -364,6 +413,8 @@ def read_design_file(path: str | Path) -> DesignSpec:
                         if "fuzzy_pid" in data else None),
         washout_frequency=numbers.get("washout_frequency"),
         force_loop_gain=numbers.get("force_loop_gain"),
+        gain=(params_from_table(StateFeedbackGain, data["state_feedback"], where)
+              if "state_feedback" in data else None),
     )
 
 

@@ -73,6 +73,7 @@ from . import design_rules as rules
 from .design_file import (
     DesignSpec,
     LQRWeights,
+    StateFeedbackGain,
     params_from_table,
     read_design_file,
     write_design_file,
@@ -284,9 +285,16 @@ def _lqr_result(vehicle: VehicleParams, weights: Mapping[str, float]) -> LQRResu
     return paper_lqr(sys, q1=w["q1"], q2=w["q2"], q3=w["q3"], q4=w["q4"], r=w["r"])
 
 
+def _lqr_gain(spec: DesignSpec) -> Any:
+    """The ``lqr`` design's gain: the spec's own (a saved tuned design) or its LQR's."""
+    if spec.gain is not None:
+        return np.array([spec.gain.as_row()])
+    return _lqr_result(spec.vehicle, spec.weights)
+
+
 def _lqr_outer(plant: Plant, spec: DesignSpec, limit: float, period: float) -> Controller:
-    return state_feedback(plant, _lqr_result(spec.vehicle, spec.weights), period=period,
-                          force_limit=limit, name="lqr")
+    return state_feedback(plant, _lqr_gain(spec), period=period, force_limit=limit,
+                          name="lqr")
 
 
 def _lqg_outer(plant: Plant, spec: DesignSpec, limit: float, period: float) -> Controller:
@@ -348,7 +356,8 @@ def _active(spec: DesignSpec, notes: list[str]) -> tuple[Design, DesignSpec]:
 
     plant = hydraulic_quarter_car(spec.vehicle, spec.actuator, tire=spec.tire)
     if spec.force_loop_gain is None:
-        crossover = highest_crossover(margin_plant, _lqr_result(spec.vehicle, spec.weights).K)
+        K = _lqr_gain(spec)
+        crossover = highest_crossover(margin_plant, K if spec.gain is not None else K.K)
         k_p, why = rules.force_loop_gain(plant, outer_crossover=crossover)
         spec = dataclasses.replace(spec, force_loop_gain=k_p)
         notes.append(why)
@@ -414,6 +423,7 @@ def _not_used(name: str, ideal_force: bool, given: Mapping[str, Any]) -> None:
         "impedance": name == "fpl",
         "washout_frequency": name == "fpl",
         "force_loop_gain": name in _ACTIVE and not ideal_force,
+        "gain": name == "lqr",
     }
     for key, value in given.items():
         if value is not None and not uses[key]:
@@ -438,6 +448,7 @@ def build_design(
     impedance: ImpedanceParams | None = None,
     washout_frequency: float | None = None,
     force_loop_gain: float | None = None,
+    gain: StateFeedbackGain | None = None,
 ) -> Design:
     """Build a named design for a vehicle (default: the paper's Table 4).
 
@@ -487,6 +498,10 @@ def build_design(
     force_loop_gain : float, optional
         ``k_p`` of the force loop (27) (1/s), hydraulic active designs; default
         :func:`~suspension_ocp.studies.design_rules.force_loop_gain`.
+    gain : StateFeedbackGain, optional
+        A state-feedback gain over the car's state (3) that the ``lqr`` design
+        runs instead of an LQR (e.g. a design of ``suspension-ocp tune``);
+        excludes ``weights``.
 
     Returns
     -------
@@ -513,7 +528,9 @@ def build_design(
     road_class = _road_class(road_class)
     _not_used(name, ideal_force, {"weights": weights, "position_gains": position_gains,
                                   "impedance": impedance, "washout_frequency": washout_frequency,
-                                  "force_loop_gain": force_loop_gain})
+                                  "force_loop_gain": force_loop_gain, "gain": gain})
+    if gain is not None and weights is not None:
+        raise ControllerError("give weights (an LQR) or gain (a state feedback), not both")
     notes: list[str] = []
     act = _resolve_actuator(name, vehicle, actuator, notes)
     spec = DesignSpec(name=name, vehicle=vehicle, actuator=act, speed=speed,
@@ -521,7 +538,11 @@ def build_design(
     if name == "passive":
         return _passive(spec, notes)
     limit = rules.force_limit(vehicle, act)
-    if weights is None:
+    if gain is not None:
+        gain = params_from_table(StateFeedbackGain, gain, "gain")
+        notes.append("state-feedback gain: given (K = ["
+                     + ", ".join(f"{k:.4g}" for k in gain.as_row()) + "])")
+    elif weights is None:
         ceiling = rules.hydraulic_mode(vehicle, act) / rules.FORCE_LOOP_CROSSOVER_RATIO
         try:
             found, gave_up = rules.tuned_lqr(vehicle, road_class, speed, limit, ceiling)
@@ -543,7 +564,8 @@ def build_design(
     else:
         weights = params_from_table(LQRWeights, weights, "weights").to_dict()
         notes.append("LQR weights: given")
-    spec = dataclasses.replace(spec, weights=dict(weights))
+    spec = dataclasses.replace(spec, weights=None if weights is None else dict(weights),
+                               gain=gain)
     if name == "fpl":
         spec = _fpl_choices(spec, limit, position_gains, impedance, washout_frequency, notes)
     spec = dataclasses.replace(spec, force_loop_gain=None if force_loop_gain is None else
