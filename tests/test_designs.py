@@ -227,3 +227,22 @@ def test_lqg_margins_are_computed_and_depend_on_the_filter_input(plant, vehicle)
     assert textbook.closed_loop_stable
     assert textbook.gain_margin_upper_db < lqr_m.gain_margin_upper_db - 6.0
     assert textbook.disk_margin < lqr_m.disk_margin
+
+
+def test_an_ill_conditioned_vehicle_fails_before_the_actuator_is_sized(monkeypatch):
+    """A tire 1e12 N/m makes the passive Lyapunov solve of the weight search meaningless;
+    the design must say so before sizing the actuator (whose bump integration of such a
+    stiff car took a minute), so the sizing is replaced by a trap here."""
+    import dataclasses
+
+    from suspension_ocp.exceptions import SynthesisError
+    from suspension_ocp.params import VehicleParams
+    from suspension_ocp.studies import designs
+
+    def trap(*args, **kwargs):
+        raise AssertionError("the actuator was sized before the conditioning check")
+
+    monkeypatch.setattr(designs, "size_actuator", trap)
+    stiff = dataclasses.replace(VehicleParams.paper(), tire_stiffness=1e12)
+    with pytest.raises(SynthesisError, match="ill-conditioned"):
+        designs.build_design("lqr", vehicle=stiff, ideal_force=True)

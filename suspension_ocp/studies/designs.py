@@ -67,7 +67,7 @@ from ..synthesis.closed_loop import (
 )
 from ..synthesis.kalman import discrete_kalman, road_velocity_intensity
 from ..synthesis.lqr import LQRResult, paper_lqr
-from ..synthesis.lqr_tuning import highest_crossover
+from ..synthesis.lqr_tuning import highest_crossover, weight_scales
 from ..validation import check_number
 from . import design_rules as rules
 from .design_file import (
@@ -531,6 +531,10 @@ def build_design(
                                   "force_loop_gain": force_loop_gain, "gain": gain})
     if gain is not None and weights is not None:
         raise ControllerError("give weights (an LQR) or gain (a state feedback), not both")
+    if name in _ACTIVE and weights is None and gain is None:
+        # the weight search scales by the passive RMS: a plant too ill-conditioned for it
+        # fails here in milliseconds, before the actuator sizing integrates the bump
+        weight_scales(quarter_car(vehicle).linearize(), roughness=road_class, speed=speed)
     notes: list[str] = []
     act = _resolve_actuator(name, vehicle, actuator, notes)
     spec = DesignSpec(name=name, vehicle=vehicle, actuator=act, speed=speed,
