@@ -186,3 +186,29 @@ def test_size_actuator_rejects_an_authority_that_leaves_no_rod(veh):
         size_actuator(veh, authority_ratio=1.0)
     with pytest.raises(ParameterError, match="return_pressure must be < supply_pressure"):
         size_actuator(veh, supply_pressure=1e6, return_pressure=2e6)
+
+
+def test_the_oil_spring_is_held_below_its_ratio_to_the_suspension():
+    """Rule 5: a sized cylinder's oil spring beta (A1^2/V1 + A2^2/V2) at mid-stroke is at
+    most OIL_SPRING_RATIO k_s (computed here from the areas and volumes); where the
+    area-scaled dead volume already meets it (the paper's truck, 5.5 k_s), it is kept."""
+    from suspension_ocp.models.hydraulic.sizing import END_CUSHION, OIL_SPRING_RATIO, size_actuator
+    from suspension_ocp.studies.design_file import load_vehicle
+
+    def oil_spring(a):
+        return a.bulk_modulus * (a.piston_area ** 2 / a.chamber_volume_1
+                                 + a.annulus_area ** 2 / a.chamber_volume_2)
+
+    car = load_vehicle("car").vehicle
+    a = size_actuator(car).actuator
+    assert oil_spring(a) == pytest.approx(OIL_SPRING_RATIO * car.suspension_stiffness,
+                                          rel=1e-9)
+    half = car.travel_limit + END_CUSHION
+    # the same dead volume in both chambers (one hose or accumulator volume each)
+    assert a.chamber_volume_1 - a.piston_area * half == pytest.approx(
+        a.chamber_volume_2 - a.annulus_area * half, rel=1e-12)
+    truck = VehicleParams.paper()
+    t = size_actuator(truck).actuator
+    assert oil_spring(t) < OIL_SPRING_RATIO * truck.suspension_stiffness
+    assert t.chamber_volume_1 - t.piston_area * (truck.travel_limit + END_CUSHION) == \
+        pytest.approx(1.5e-4 / 5.67e-3 * t.piston_area, rel=1e-9)

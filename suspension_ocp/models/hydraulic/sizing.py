@@ -42,6 +42,7 @@ import dataclasses
 import math
 
 import numpy as np
+import scipy.optimize as sopt
 from scipy.integrate import solve_ivp
 
 from ...exceptions import ParameterError
@@ -53,6 +54,7 @@ from .params import ActuatorParams
 __all__ = [
     "TABLE4_AUTHORITY_RATIO",
     "END_CUSHION",
+    "OIL_SPRING_RATIO",
     "ActuatorSizing",
     "size_actuator",
     "check_actuator",
@@ -75,6 +77,16 @@ END_CUSHION = 0.015
 
 _DEAD_VOLUME_PER_AREA = 1.5e-4 / _T4_A1
 """Manifold and hose volume per unit piston area (m): Table 4's default 1.5e-4 m^3 over A1."""
+
+OIL_SPRING_RATIO = 15.0
+"""Largest oil spring at mid-stroke, ``beta_e (A1^2/V1 + A2^2/V2)``, as a multiple of the
+suspension stiffness ``k_s`` (-). The force loop (27) makes the cylinder transparent by
+cancelling the oil spring, so a valve stronger than its model leaves a negative stiffness
+of the order of the excess times the oil spring: the valve-gain margin at the spool shrinks
+as the oil spring grows against the suspension. Table 4's cylinder is 5.5 times the
+truck's k_s (spool gain margin 7.3 dB); the area-scaled dead volume gives a 400 kg car 113
+times (1.8 dB); at 19 times (six times the chamber volume) it measured 7.7 dB, PM 55 deg
+(docs/design-rules.md)."""
 
 
 
@@ -230,7 +242,10 @@ def size_actuator(
        Table 4's 15 mm end cushion; chamber volumes at mid-stroke are the swept
        half-stroke plus a dead volume of manifold and hose in proportion to the
        piston area (Table 4's 1.5e-4 m^3 per 5.67e-3 m^2), so the oil spring
-       scales with the cylinder.
+       scales with the cylinder; where that oil spring is stiffer than
+       :data:`OIL_SPRING_RATIO` times ``k_s``, the dead volume (hose, or an
+       accumulator) grows until it is not, so that the force loop keeps a
+       valve-gain margin.
     6. **The same fluid, valve family, relief and make-up valves**: Table 4's
        ``C_d``, ``rho``, ``beta_e``; the default spool travel, underlap, time
        constant; the check valves' conductance per unit area; the orifice
@@ -293,6 +308,18 @@ def size_actuator(
     scale = a1 / _T4_A1
     seal = math.sqrt(scale)
     dead = _DEAD_VOLUME_PER_AREA * a1
+    beta = ActuatorParams.paper().bulk_modulus
+
+    def oil_spring(d: float) -> float:
+        return beta * (a1 ** 2 / (a1 * half + d) + a2 ** 2 / (a2 * half + d))
+
+    ceiling = OIL_SPRING_RATIO * vehicle.suspension_stiffness
+    softened = oil_spring(dead) > ceiling
+    if softened:  # k_h falls monotonically with the dead volume, to 0
+        hi = dead
+        while oil_spring(hi) > ceiling:
+            hi *= 2.0
+        dead = float(sopt.brentq(lambda d: oil_spring(d) - ceiling, dead, hi, rtol=1e-12))
     draft = dataclasses.replace(
         base,
         piston_area=a1,
@@ -322,7 +349,9 @@ def size_actuator(
         f"spool and {0.5 * span / 1e6:.4g} MPa per land: w = {w:.4g} m",
         f"stroke {2 * half:.4g} m (travel +/-{vehicle.travel_limit:g} m plus "
         f"{1e3 * END_CUSHION:g} mm end cushion each way); dead volume {dead:.3g} m^3 per "
-        "chamber (Table 4's in proportion to A1)",
+        "chamber " + (f"(hose or accumulator: the oil spring {oil_spring(dead):.3g} N/m held at "
+                      f"{OIL_SPRING_RATIO:g} x k_s, so that the force loop keeps a valve-gain "
+                      "margin)" if softened else "(Table 4's in proportion to A1)"),
         "Table 4's fluid (C_d, rho, beta_e), the default valve family (spool travel, "
         "underlap, time constant) and check valves; seals (friction, leakage) in "
         "proportion to the bore",
