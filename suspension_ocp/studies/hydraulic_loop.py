@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -282,8 +283,8 @@ def robust_hydraulic_margins(
     _hydraulic_blocks(design)
     factors = list(factors)
     for f in factors:
-        if isinstance(f, bool) or not isinstance(f, (int, float)) or not f > 0 \
-                or f != f or f == float("inf"):
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not (
+                math.isfinite(f) and f > 0):
             raise ControllerError(f"factors must be finite numbers > 0; got {f!r}")
     spec = design.spec
     out = [("nominal", _breaks(design.plant, design))]

@@ -248,7 +248,8 @@ def lifted_loop_margins(
     -------
     Margins
         ``period`` the frame period; frequencies in rad/s, at most the
-        frame's Nyquist frequency.
+        frame's Nyquist frequency. An unstable nominal loop has no margin:
+        gain, phase and delay margins are then 0 (``closed_loop_stable`` False).
     """
     L = lifted_loop(plant, controller)
     u = _Uniform(L)
