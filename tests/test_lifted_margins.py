@@ -244,3 +244,42 @@ def test_margins_cli_hydraulic_loop_exit_0_for_the_truck(capsys):
         assert code == 0, out
         assert "break at the spool command" in out and "break at the force demand" in out
         assert "gain crossover" in out and "phase crossovers" in out and "ms" in out
+
+
+def test_hydraulic_margins_refuse_what_has_no_hydraulic_loop():
+    from suspension_ocp.studies.designs import build_design
+    from suspension_ocp.studies.hydraulic_loop import (
+        design_hydraulic_margins,
+        robust_hydraulic_margins,
+    )
+    from suspension_ocp.testing import assert_margins
+
+    passive = build_design("passive")
+    with pytest.raises(ControllerError, match="no hydraulic loop"):
+        design_hydraulic_margins(passive)
+    with pytest.raises(ControllerError, match="must be a Design"):
+        design_hydraulic_margins("lqr")
+    with pytest.raises(ControllerError, match="no hydraulic loop"):
+        robust_hydraulic_margins(passive, factors=(0.8,))
+    with pytest.raises(SuspensionOCPError, match="loop must be"):
+        assert_margins(passive, loop="spool")
+    m = lifted_loop_margins(_integrator(), _gain(np.array([[100.0]]), ("x [m]",), 1e-3))
+    with pytest.raises(SuspensionOCPError, match="needs a Design"):
+        assert_margins(m, loop="hydraulic")
+
+
+@pytest.mark.slow
+def test_robust_hydraulic_margins_vary_one_parameter_at_a_time(truck_designs):
+    from suspension_ocp.studies.hydraulic_loop import ACTUATOR_VARIATIONS, robust_hydraulic_margins
+
+    d = truck_designs["lqr"]
+    with pytest.raises(ControllerError, match="factors"):
+        robust_hydraulic_margins(d, factors=(0.0,))
+    rows = robust_hydraulic_margins(d, factors=(1.0,))
+    assert [label for label, _ in rows] == ["nominal"] + [f"{n} x1" for n in
+                                                         ACTUATOR_VARIATIONS]
+    # a factor of 1 rebuilds the nominal plant: the same margins at every break
+    for _, breaks in rows[1:]:
+        for (_, m), (_, ref) in zip(breaks, rows[0][1], strict=True):
+            assert m.gain_margin_upper_db == pytest.approx(ref.gain_margin_upper_db, abs=1e-9)
+            assert m.phase_margin_deg == pytest.approx(ref.phase_margin_deg, abs=1e-9)
