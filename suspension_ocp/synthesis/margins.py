@@ -152,9 +152,9 @@ class Margins:
             + ("stable" if self.closed_loop_stable else "UNSTABLE"),
             f"  gain margin        {self.gain_margin_lower_db:+8.2f} dB / "
             f"{self.gain_margin_upper_db:+8.2f} dB (phase crossovers "
-            f"{self.lower_gain_frequency:.4g} / {self.upper_gain_frequency:.4g} rad/s)",
+            f"{_freq(self.lower_gain_frequency)} / {_freq(self.upper_gain_frequency)} rad/s)",
             f"  phase margin       {self.phase_margin_deg:8.2f} deg (gain crossover "
-            f"{self.gain_crossover_frequency:.4g} rad/s)",
+            f"{_freq(self.gain_crossover_frequency)} rad/s)",
             f"  delay margin       {self.delay_margin_ms:8.3f} ms",
             f"  sensitivity peak   {self.sensitivity_peak:8.3f} at "
             f"{self.sensitivity_peak_frequency:.4g} rad/s",
@@ -162,6 +162,11 @@ class Margins:
             f"+/-{self.disk_phase_margin_deg:.2f} deg)",
         ]
         return "\n".join(rows)
+
+
+def _freq(w: float) -> str:
+    """A crossover frequency for the summary; ``none`` where the margin has none."""
+    return "none" if math.isnan(w) else f"{w:.4g}"
 
 
 # ------------------------------------------------------------------- the loop
