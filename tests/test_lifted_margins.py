@@ -283,3 +283,17 @@ def test_robust_hydraulic_margins_vary_one_parameter_at_a_time(truck_designs):
         for (_, m), (_, ref) in zip(breaks, rows[0][1], strict=True):
             assert m.gain_margin_upper_db == pytest.approx(ref.gain_margin_upper_db, abs=1e-9)
             assert m.phase_margin_deg == pytest.approx(ref.phase_margin_deg, abs=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["lqr", "lqg", "fpl"])
+def test_margins_cli_hydraulic_loop_exit_0_for_the_car(capsys, name):
+    """Issue 11's must-show on the shipped car: its sized actuator (the oil spring held at
+    15 k_s) leaves the force loop a valve-gain margin, so every design meets the floor."""
+    from suspension_ocp.cli import main
+
+    code = main(["margins", "--loop", "hydraulic", "--controller", name, "--vehicle", "car",
+                 "--min-gain-margin-db", "6", "--min-phase-margin-deg", "45"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "all margins meet their bounds" in out
