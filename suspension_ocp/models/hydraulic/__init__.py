@@ -59,6 +59,7 @@ from .reduced import (
 )
 from .sizing import (
     END_CUSHION,
+    OIL_SPRING_RATIO,
     TABLE4_AUTHORITY_RATIO,
     ActuatorSizing,
     bump_deflection_velocity,
@@ -85,6 +86,7 @@ __all__ = [
     "size_port_area_gradient",
     "TABLE4_AUTHORITY_RATIO",
     "END_CUSHION",
+    "OIL_SPRING_RATIO",
     "ActuatorSizing",
     "size_actuator",
     "check_actuator",
