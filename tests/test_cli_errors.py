@@ -122,7 +122,7 @@ CASES = [
     ("unknown name", "simulate --sensor-noise bodyaccel=0.1", "bodyaccel"),
     ("unknown name", "margins --road file:x.csv", "--road"),
     ("unknown name", "margins --loop spool", "--loop"),
-    ("input file", "tune --save-design {dir}/tuned.txt", "--save-design"),
+    ("output path", "tune --save-design {dir}/tuned.txt", "--save-design"),
     ("unknown name", "margins --loop", "--loop"),
     ("unknown name", "tune --road file:x.csv", "--road"),
     ("unknown name", "export --road iso-z", "--road"),
