@@ -38,6 +38,7 @@ import argparse
 import sys
 import warnings
 from collections.abc import Sequence
+from typing import Any
 
 from ..exceptions import SuspensionOCPError
 from . import cmd_export, cmd_margins, cmd_params, cmd_simulate, cmd_study, cmd_tune
@@ -95,6 +96,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help (0) or an argument error, already printed (2)
         return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     prefix = f"suspension-ocp {args.command}"
+    with _blas_threads(BLAS_THREADS):
+        return _run(args, prefix)
+
+
+BLAS_THREADS = 1
+"""BLAS/OpenMP threads a command may use. The commands' linear algebra is on small
+matrices (8 x 8 Riccati and Kalman solves, LMIs of a few hundred entries), where a
+thread pool costs more than it gains, and ``reproduce --jobs N`` runs N processes:
+one thread each keeps them from oversubscribing the cores."""
+
+
+def _blas_threads(n: int) -> Any:
+    """``threadpoolctl.threadpool_limits(n)`` over numpy's and scipy's BLAS and OpenMP."""
+    import numpy  # noqa: F401  (load the BLAS libraries that the limit applies to)
+    import scipy.linalg  # noqa: F401  (scipy ships its own OpenBLAS)
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=n)
+
+
+def _run(args: argparse.Namespace, prefix: str) -> int:
+    """Run the parsed command: its exit status; a rejected input prints one line."""
     # Library warnings (scipy's, numpy's) are held back: a failed command prints its
     # one error line only; a successful one prints each warning on one line.
     with warnings.catch_warnings(record=True) as caught:

@@ -22,6 +22,7 @@ from .common import (
     make_road,
     memory_estimate,
     noise_spec,
+    positive_count,
     real,
     road_for,
     vehicle_label,
@@ -51,6 +52,9 @@ def register(sub: Any, design_names: Sequence[str]) -> None:
     sim.add_argument("--dt", type=real("s", minimum=0.0), default=None,
                      help="plant step; default the design's, chosen by a convergence check "
                           "(below 1e-5 s it warns)")
+    sim.add_argument("--store-every", type=positive_count, default=1, metavar="K",
+                     help="keep every K-th plant step of the time series (--save, --plot) "
+                          "and compute the metrics from those samples; default 1 (all)")
     sim.add_argument("--integrator", default="auto", choices=INTEGRATORS,
                      help="plant integrator: auto (exact where the plant is linear, ros2 "
                           "otherwise), rk4, ros2 (L-stable Rosenbrock), exact")
@@ -117,17 +121,20 @@ def run(args: argparse.Namespace) -> int:
         design.plant.output_index(output)  # an unknown output fails here, before the run
     if duration is not None:
         check_memory(memory_estimate(design.plant, design.controller, dt=step,
-                                     duration=duration, road_dt=road_dt),
+                                     duration=duration, road_dt=road_dt,
+                                     store_every=args.store_every),
                      f"a {duration:g} s run at dt = {step:g} s")
     road = make_road(args, road_name, seed, road_dt, duration, speed=speed)
     if duration is None:
         check_memory(memory_estimate(design.plant, design.controller, dt=step,
-                                     duration=road.duration, road_dt=road_dt),
+                                     duration=road.duration, road_dt=road_dt,
+                                     store_every=args.store_every),
                      f"a {road.duration:g} s run at dt = {step:g} s")
     noise_seed = (0 if args.noise_seed is None else args.noise_seed) if noise else None
     result = simulate(design.plant, design.controller, road, dt=dt, integrator=args.integrator,
                       duration=road.duration, sensor_noise=noise or None,
-                      rng=np.random.default_rng(noise_seed) if noise else None)
+                      rng=np.random.default_rng(noise_seed) if noise else None,
+                      store_every=args.store_every)
     label = road_name if road_name != "file" else f"file:{args.road_file}"
     settings = {
         "controller": name,
@@ -139,6 +146,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": seed,
         "dt": result.metadata["dt_s"],
         "integrator": result.metadata["integrator"],
+        "store_every": args.store_every,
         "road_dt": road_dt,
         "ideal_force": design.spec.ideal_force,
         "tire": design.spec.tire,

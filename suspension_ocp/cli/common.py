@@ -23,7 +23,8 @@ from typing import Any
 from ..exceptions import SuspensionOCPError
 
 __all__ = [
-    "ISO_ROADS", "Parser", "Formatter", "number", "real", "count", "one_line", "noise_spec",
+    "ISO_ROADS", "Parser", "Formatter", "number", "real", "count", "positive_count",
+    "one_line", "noise_spec",
     "road_name", "figure_formats", "available_memory", "memory_estimate", "check_memory",
     "road_for", "make_road", "design_spec", "vehicle_source", "vehicle", "actuator",
     "vehicle_label", "controller_name", "design_road", "build", "fixed_by_design",
@@ -146,6 +147,24 @@ def count(text: str) -> int:
     return value
 
 
+def positive_count(text: str) -> int:
+    """argparse type: an integer >= 1 (a decimation factor, a number of jobs).
+
+    Parameters
+    ----------
+    text : str
+        The argument as typed.
+
+    Returns
+    -------
+    int
+    """
+    value = count(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1; got {text!r}")
+    return value
+
+
 def one_line(text: Any) -> str:
     """A message on one line (its lines joined by ``"; "``).
 
@@ -250,7 +269,7 @@ def available_memory() -> float | None:
 
 
 def memory_estimate(plant: Any, controller: Any, *, dt: float, duration: float,
-                    road_dt: float) -> float:
+                    road_dt: float, store_every: int = 1) -> float:
     """Peak memory (bytes) :func:`~suspension_ocp.sim.simulate.simulate` needs for a run.
 
     Counted from what the simulator allocates, per plant step: the road on the
@@ -274,6 +293,9 @@ def memory_estimate(plant: Any, controller: Any, *, dt: float, duration: float,
         Simulated time (s), > 0.
     road_dt : float
         Step of the generated road (s), > 0.
+    store_every : int
+        Plant steps per kept sample (``simulate(store_every=)``): the time series
+        shrink by it, the road on the plant grid (4 floats a step) does not.
 
     Returns
     -------
@@ -282,7 +304,7 @@ def memory_estimate(plant: Any, controller: Any, *, dt: float, duration: float,
     """
     n_x, n_y = plant.n_states, len(plant.output_names)
     n_u, n_aux = len(controller.command_names), len(controller.aux_names)
-    per_step = 8.0 * (3 * (n_x + n_y) + 2 * (n_u + n_aux) + 8)
+    per_step = 8.0 * (4 + (3 * (n_x + n_y) + 2 * (n_u + n_aux) + 4) / store_every)
     return 1.5 * (duration / dt * per_step + duration / road_dt * 8.0 * 3)
 
 

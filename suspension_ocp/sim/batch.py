@@ -1,48 +1,46 @@
-"""Many roads through one design in one call: the roll-out block mapped over threads.
+"""Many roads through one design in one call, on threads.
 
 :func:`simulate_batch` runs one plant and one controller over many roads
-(seeds, speeds, road classes of equal length) as one CasADi evaluation per
-block of periods: the roll-out block of
-:func:`~suspension_ocp.sim.simulate.rollout_function` (its period step
-compiled as :func:`~suspension_ocp.sim.simulate.simulate` compiles it) is
-wrapped with ``Function.map(n, "thread", threads)``, so the roads of a group
-run on ``threads`` cores at once, with no Python between periods and no
-process start-up. Each road's result equals ``simulate`` on that road alone,
-to the last bit: the same compiled step runs the same operations.
+(seeds, speeds, road classes of equal length). Each road is
+:func:`~suspension_ocp.sim.simulate.simulate` on that road: the same
+whole-record loop (:mod:`~suspension_ocp.sim.rollout`), compiled where a C
+compiler exists, so each road's result equals ``simulate`` on that road alone
+to the last bit, single-rate or multi-rate. The compiled loop releases the
+GIL, so ``threads`` roads run at once with no process start-up; the first
+road runs alone first, so the plant step is chosen and the loop built once.
 
-Roads are processed in groups of ``group`` roads (default four per thread),
-so memory holds one group's time series at a time; ``metrics_only=True``
-keeps only each road's metrics.
+Roads are processed in groups of ``group`` roads (default four per thread);
+``metrics_only=True`` keeps only each road's metrics, so memory holds one
+group's time series at a time. Before anything runs, the memory of the time
+series the batch keeps is estimated
+(:func:`~suspension_ocp.sim.rollout.record_bytes`) and a batch that would not
+fit is refused.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
-import time as _time
-from collections import OrderedDict
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from ..control.base import Controller
-from ..exceptions import ControllerError, SimulationError
+from ..exceptions import SimulationError
 from ..models.plant import Plant
 from ..progress import Progress
 from ..road import RoadProfile
-from ..validation import check_number
-from ..version import __version__
-from .compile import check_compile, will_compile
+from ..validation import check_instance, check_number
+from .compile import check_compile
+from .integrators import resolve_integrator
 from .result import SimulationResult
-from .simulate import BLOCK_PERIODS, rollout_function
+from .rollout import check_memory, check_store_every, loop_shape, record_bytes
+from .simulate import simulate
+from .steps import choose_step
 
 __all__ = ["simulate_batch"]
-
-_CACHE: OrderedDict[tuple, tuple] = OrderedDict()
-_CACHE_SIZE = 16
 
 
 def _positive_int(name: str, value: Any) -> int:
@@ -56,29 +54,6 @@ def _default_threads() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
-
-
-def _n_sub(plant: Plant, controller: Controller, dt: float) -> int:
-    """Plant steps per controller period; the pair checks ``simulate`` makes too."""
-    if not isinstance(plant, Plant):
-        raise SimulationError(f"plant must be a Plant; got {type(plant).__name__}")
-    if not isinstance(controller, Controller):
-        raise SimulationError(f"controller must be a Controller; got {type(controller).__name__}")
-    if controller.measurement_names != plant.output_names or \
-            len(controller.command_names) != plant.n_inputs:
-        raise ControllerError(
-            f"controller {controller.name!r} was not built for plant {plant.name!r}: its "
-            "measurements or commands do not match the plant's outputs and inputs; build it "
-            "with this plant (simulate() names the mismatch)"
-        )
-    ratio = controller.period / dt
-    n_sub = int(round(ratio))
-    if n_sub < 1 or abs(ratio - n_sub) > 1e-9 * max(1.0, ratio):
-        raise SimulationError(
-            f"controller period {controller.period} s must be an integer multiple of "
-            f"dt = {dt} s; choose dt = period / k"
-        )
-    return n_sub
 
 
 def _periods(roads: Sequence[RoadProfile], period: float, duration: float | None) -> int:
@@ -101,56 +76,12 @@ def _periods(roads: Sequence[RoadProfile], period: float, duration: float | None
     return n_ctrl
 
 
-def _mapped(plant: Plant, controller: Controller, dt: float, n_sub: int, block: int,
-            size: int, threads: int, compile: bool | str) -> ca.Function:
-    """The roll-out block mapped over ``size`` roads, built once per process and reused."""
-    key = (id(plant), id(controller), dt, n_sub, block, size, threads, compile)
-    hit = _CACHE.get(key)
-    if hit is not None and hit[0] is plant and hit[1] is controller:
-        _CACHE.move_to_end(key)
-        return hit[2]
-    base = rollout_function(plant, controller, dt, n_sub, block, compile=compile)
-    fun = base.map(size, "thread", threads) if size > 1 else base
-    _CACHE[key] = (plant, controller, fun)
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return fun
-
-
-def _segments(road: RoadProfile, dt: float, n_plant: int, padded: int) -> tuple[np.ndarray, ...]:
-    """Grid times and heights of the run, and the road segments padded with a level road."""
-    t_grid = np.arange(n_plant + 1) * dt
-    z = np.interp(t_grid, road.time, road.height)
-    segments = np.zeros((2, padded))
-    segments[0, :n_plant] = z[:-1]
-    segments[1, :n_plant] = np.diff(z) / dt
-    segments[0, n_plant:] = z[-1]
-    return t_grid, z, segments
-
-
-def _metadata(plant: Plant, controller: Controller, road: RoadProfile, *, dt: float,
-              duration: float, wall: float, compiled: bool, index: int, size: int,
-              threads: int) -> dict[str, Any]:
-    vehicle = plant.params["vehicle"]
-    return {
-        "package": "suspension_ocp",
-        "version": __version__,
-        "plant": plant.name,
-        "plant_notes": list(plant.notes),
-        "params": {k: v.to_dict() for k, v in plant.params.items() if hasattr(v, "to_dict")},
-        "controller": controller.name,
-        "controller_settings": dict(controller.settings),
-        "road": {"name": road.name, "speed_m_s": road.speed, **road.metadata},
-        "dt_s": dt,
-        "controller_period_s": controller.period,
-        "duration_s": duration,
-        "travel_limit_m": vehicle.travel_limit,
-        "static_wheel_load_N": vehicle.static_wheel_load,
-        "wall_time_s": wall,
-        "compiled": compiled,
-        "sensor_noise": {},
-        "batch": {"index": index, "size": size, "threads": threads},
-    }
+def _step_of(plant: Plant, controller: Controller, dt: Any, integrator: str) -> float:
+    """The plant step every road runs at: ``dt``, or the one ``simulate`` would choose."""
+    if dt is None:
+        used = resolve_integrator(plant, integrator)
+        return choose_step(plant, controller, integrator=used).dt  # cached: simulate reuses it
+    return check_number("dt", dt, "seconds", error=SimulationError)
 
 
 def simulate_batch(
@@ -158,7 +89,8 @@ def simulate_batch(
     controller: Controller,
     roads: Sequence[RoadProfile],
     *,
-    dt: float = 1e-3,
+    dt: float | None = None,
+    integrator: str = "auto",
     duration: float | None = None,
     x0: Any = None,
     threads: int | None = None,
@@ -166,6 +98,8 @@ def simulate_batch(
     metrics_only: bool = False,
     compile: bool | str = "auto",
     progress: bool = False,
+    store_every: int = 1,
+    memory_limit: float | None = None,
 ) -> list[SimulationResult] | list[dict[str, Any]]:
     """Simulate ``controller`` on ``plant`` over each of ``roads``, many roads at once.
 
@@ -174,22 +108,25 @@ def simulate_batch(
     plant : Plant
         The plant, as for :func:`~suspension_ocp.sim.simulate.simulate`.
     controller : Controller
-        Built for ``plant``.
+        Built for ``plant``, single- or multi-rate.
     roads : sequence of RoadProfile
         The roads (e.g. one ISO 8608 class at many seeds or speeds); all run
         over the same duration.
-    dt : float
-        Plant step (s); the controller period must be an integer multiple.
+    dt : float, optional
+        Plant step (s), as for ``simulate``; default the step ``simulate``
+        chooses (:func:`~suspension_ocp.sim.steps.choose_step`, once for all roads).
+    integrator : str
+        Plant integrator, as for ``simulate``.
     duration : float, optional
         Simulated time (s), rounded down to whole controller periods; default
         the roads' common duration (roads of different lengths need it).
     x0 : array_like, optional
         Initial plant state of every run; default the plant's equilibrium.
     threads : int, optional
-        Threads of the CasADi map (>= 1); default the cores this process may use.
+        Roads run at once (>= 1); default the cores this process may use.
     group : int, optional
-        Roads evaluated together (>= 1); default ``4 * threads``. Memory holds
-        one group's time series.
+        Roads evaluated together (>= 1); default ``4 * threads``. With
+        ``metrics_only`` memory holds one group's time series.
     metrics_only : bool
         Return each run's metrics (a dict) instead of the whole result.
     compile : bool or str
@@ -197,6 +134,11 @@ def simulate_batch(
     progress : bool
         Report the finished roads on stderr
         (:class:`~suspension_ocp.progress.Progress`).
+    store_every : int
+        Keep every ``store_every``-th plant step of each run, as for ``simulate``.
+    memory_limit : float, optional
+        Bytes the batch's kept time series may take (all the roads' results, or
+        one group's with ``metrics_only``); default half the available memory.
 
     Returns
     -------
@@ -208,14 +150,16 @@ def simulate_batch(
     ------
     SimulationError
         For an empty ``roads``, an entry that is not a ``RoadProfile``, roads
-        of different lengths without ``duration``, bad options, or a run whose
-        state becomes non-finite (the message names the road and the time).
+        of different lengths without ``duration``, bad options, a batch that
+        would exceed ``memory_limit``, or a run that fails (the message names
+        the road; a state that becomes non-finite gives the time).
     ControllerError
         If ``controller`` was built for another plant.
     """
     compile = check_compile(compile)
-    dt = check_number("dt", dt, "seconds", error=SimulationError)
-    n_sub = _n_sub(plant, controller, dt)
+    check_instance("plant", plant, Plant, error=SimulationError, what="a Plant")
+    check_instance("controller", controller, Controller, error=SimulationError,
+                   what="a Controller built for the plant")
     if isinstance(roads, RoadProfile) or not isinstance(roads, Sequence) or not roads:
         raise SimulationError("roads must be a non-empty sequence of RoadProfile; got "
                               f"{type(roads).__name__}" + (" (empty)" if not roads else ""))
@@ -226,113 +170,36 @@ def simulate_batch(
     threads = _default_threads() if threads is None else _positive_int("threads", threads)
     group = 4 * threads if group is None else _positive_int("group", group)
     group = min(group, len(roads))
-    xp0 = plant.x_eq if x0 is None else np.asarray(x0, float).ravel()
-    if xp0.size != plant.n_states:
-        raise SimulationError(f"x0 must have {plant.n_states} entries; got {xp0.size}")
+    store_every = check_store_every(store_every)
     n_ctrl = _periods(roads, controller.period, duration)
-    block = min(BLOCK_PERIODS, n_ctrl)
-    n_blocks = math.ceil(n_ctrl / block)
-    n_plant = n_ctrl * n_sub
-    compiled = will_compile(compile)
+    step = _step_of(plant, controller, dt, integrator)
+    n_sub = max(1, int(round(controller.period / step)))  # simulate checks the ratio
+    held = group if metrics_only else len(roads)
+    check_memory(held * record_bytes(loop_shape(plant, controller, n_sub), n_ctrl,
+                                     store_every), memory_limit,
+                 what=f"{held} record(s) of {n_ctrl * controller.period:g} s in "
+                      f"{n_ctrl * n_sub} plant steps of {step:g} s")
+
+    def one(i: int) -> Any:
+        try:
+            result = simulate(plant, controller, roads[i], dt=dt, integrator=integrator,
+                              duration=duration, x0=x0, compile=compile,
+                              store_every=store_every, memory_limit=memory_limit)
+        except SimulationError as exc:
+            raise SimulationError(f"roads[{i}] ({roads[i].name}): {exc}") from None
+        if metrics_only:
+            return dict(result.metrics)
+        # the metadata dict is the result's own (built for it by simulate)
+        result.metadata["batch"] = {"index": i, "size": len(roads), "threads": threads}
+        return result
+
     bar = Progress("batch", len(roads), enabled=progress)
-    out: list[Any] = []
-    for start in range(0, len(roads), group):
-        members = list(roads[start:start + group])
-        fun = _mapped(plant, controller, dt, n_sub, block, len(members), threads, compile)
-        runs, wall = _roll_out(fun, plant, controller, members, start, xp0, n_blocks, block,
-                               n_sub, n_plant, dt)
-        for k, (road, (t_grid, z, signals)) in enumerate(zip(members, runs)):
-            meta = _metadata(plant, controller, road, dt=dt, duration=n_plant * dt,
-                             wall=wall / len(members), compiled=compiled, index=start + k,
-                             size=len(roads), threads=threads)
-            result = _result(plant, controller, t_grid, z, signals, meta)
-            out.append(dict(result.metrics) if metrics_only else result)
-        bar.advance(f"roads {start + 1}-{start + len(members)}", steps=len(members))
+    out: list[Any] = [one(0)]  # alone: chooses the step and builds the loop once
+    bar.advance(f"road 1 of {len(roads)}")
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        for start in range(1, len(roads), group):
+            members = range(start, min(start + group, len(roads)))
+            out.extend(pool.map(one, members))
+            bar.advance(f"roads {start + 1}-{members[-1] + 1}", steps=len(members))
     bar.close()
     return out
-
-
-def _roll_out(fun: ca.Function, plant: Plant, controller: Controller,
-              roads: list[RoadProfile], offset: int, xp0: np.ndarray, n_blocks: int,
-              block: int, n_sub: int, n_plant: int,
-              dt: float) -> tuple[list[tuple[Any, ...]], float]:
-    """Every block of a group of roads, carrying each road's state; arrays per road.
-
-    The mapped Function reads and writes numpy arrays in place through
-    CasADi's ``Function.buffer`` (converting its DM results to numpy would
-    cost as much as the compiled roll-out). A CasADi matrix (n, m) is stored
-    column-major, which is a C-ordered numpy array (m, n): time runs down the
-    rows, and road ``k`` owns rows ``k * block ...`` of every output. ``offset``
-    is the index of the group's first road in the batch (for messages).
-    """
-    g = len(roads)
-    steps = block * n_sub
-    grids = [_segments(r, dt, n_plant, n_blocks * steps) for r in roads]
-    sizes_in = [(g, plant.n_states), (g, controller.n_states), (g, plant.n_inputs),
-                (g * steps, 2), (g * block, len(controller.reference_names)),
-                (g * block, len(plant.output_names))]
-    args = [np.zeros(shape) for shape in sizes_in]
-    args[0][:] = xp0
-    args[1][:] = controller.x0
-    args[2][:] = plant.u_eq
-    sizes_out = [(g * block, plant.n_states), (g * block, controller.n_states),
-                 (g * block, plant.n_inputs), (g * steps, len(plant.output_names)),
-                 (g * steps, plant.n_states), (g * block, len(controller.aux_names))]
-    res = [np.zeros(shape) for shape in sizes_out]
-    buffer, evaluate = fun.buffer()
-    for i, a in enumerate(args):
-        buffer.set_arg(i, memoryview(a))
-    for i, r in enumerate(res):
-        buffer.set_res(i, memoryview(r))
-    n_ctrl = n_plant // n_sub
-    U, Y, X, A = ([np.zeros((n_blocks * rows, res[j].shape[1])) for _ in range(g)]
-                  for j, rows in ((2, block), (3, steps), (4, steps), (5, block)))
-    last = np.arange(1, g + 1) * block - 1
-    done = 0
-    t0 = _time.perf_counter()
-    for b in range(n_blocks):
-        for k in range(g):
-            args[3][k * steps:(k + 1) * steps] = grids[k][2][:, b * steps:(b + 1) * steps].T
-        evaluate()
-        for k in range(g):
-            per, rows = slice(k * block, (k + 1) * block), slice(k * steps, (k + 1) * steps)
-            U[k][b * block:(b + 1) * block] = res[2][per]
-            A[k][b * block:(b + 1) * block] = res[5][per]
-            Y[k][b * steps:(b + 1) * steps] = res[3][rows]
-            X[k][b * steps:(b + 1) * steps] = res[4][rows]
-        args[0][:], args[1][:], args[2][:] = res[0][last], res[1][last], res[2][last]
-        done = (b + 1) * steps
-        if not np.all(np.isfinite(res[4])):
-            break
-    wall = _time.perf_counter() - t0
-    runs = []
-    for k, road in enumerate(roads):
-        states = X[k][:min(done, n_plant)]
-        bad = ~np.all(np.isfinite(states), axis=1)
-        if bad.any():
-            raise SimulationError(
-                f"roads[{offset + k}] ({road.name}): integration failed at t = "
-                f"{int(np.argmax(bad)) * dt:.6g} s: the state became NaN or inf; reduce dt "
-                f"(now {dt} s) or check the parameters"
-            )
-        if done < n_plant:  # another road of the group failed first; this one is cut short
-            continue
-        t_grid, z, _ = grids[k]
-        runs.append((t_grid, z, (states, Y[k][:n_plant],
-                                 np.repeat(U[k][:n_ctrl], n_sub, axis=0),
-                                 np.repeat(A[k][:n_ctrl], n_sub, axis=0))))
-    if len(runs) < g:
-        raise SimulationError("a run of the batch failed; see the roads named above")
-    return runs, wall
-
-
-def _result(plant: Plant, controller: Controller, t_grid: np.ndarray, z: np.ndarray,
-            signals: tuple[np.ndarray, ...], metadata: dict[str, Any]) -> SimulationResult:
-    X, Y, U, A = signals
-    result = SimulationResult(
-        time=t_grid[:-1], states=X, outputs=Y, commands=U, aux=A, road_height=z[:-1],
-        state_names=plant.state_names, output_names=plant.output_names,
-        command_names=controller.command_names, aux_names=controller.aux_names,
-        metrics={}, metadata=metadata,
-    )
-    return dataclasses.replace(result, metrics=result.compute_metrics())

@@ -31,6 +31,7 @@ last bit, which ``-ffast-math`` or ``-march=native`` would not).
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import functools
 import hashlib
@@ -59,6 +60,7 @@ __all__ = [
     "find_compiler",
     "will_compile",
     "compiled_function",
+    "compiled_library",
 ]
 
 CACHE_ENV = "SUSPENSION_OCP_CACHE"
@@ -78,6 +80,7 @@ home folder.
 _COMPILE_TIMEOUT_S = 600.0
 _lock = threading.Lock()
 _loaded: dict[str, ca.Function] = {}
+_libraries: dict[str, ctypes.CDLL] = {}
 _noted: set[str] = set()
 
 
@@ -386,4 +389,60 @@ def compiled_function(fun: ca.Function, *, compile: bool | str = "auto") -> ca.F
             _build(source, compiler, folder, lib, fun.name())
         loaded = _load(lib, fun)
         _loaded[key] = loaded
+        return loaded
+
+
+def compiled_library(fun: ca.Function, driver: str, *,
+                     compile: bool | str = "auto") -> ctypes.CDLL | None:
+    """``fun``'s generated C and a hand-written ``driver`` compiled as one library.
+
+    The driver is C that calls ``fun`` by its name (e.g. a loop over the frames
+    of a record); it is appended to CasADi's generated source, and the whole is
+    built and cached exactly as :func:`compiled_function` does (same key, same
+    private folder, same compiler invocation without a shell).
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        A CasADi Function CasADi can generate C for.
+    driver : str
+        C source appended after the generated code; it sees ``casadi_real``,
+        ``casadi_int`` and ``fun``'s C function.
+    compile : bool or str
+        ``True``, ``False`` or ``"auto"`` as for :func:`compiled_function`.
+
+    Returns
+    -------
+    ctypes.CDLL or None
+        The loaded library, or None for ``compile=False`` and for ``"auto"``
+        without a compiler (with the same one-line note).
+
+    Raises
+    ------
+    SimulationError
+        As :func:`compiled_function`.
+    """
+    compile = check_compile(compile)
+    if compile is False:
+        return None
+    compiler, where = _compiler_lookup()
+    if compiler is None:
+        compiled_function(fun, compile=compile)  # raises for True, notes once for "auto"
+        return None
+    folder = cache_dir()
+    source = _source(fun) + "\n" + driver
+    key = _key(source, compiler)
+    with _lock:
+        hit = _libraries.get(key)
+        if hit is not None:
+            return hit
+        lib = folder / f"{fun.name()}-loop-{key}.so"
+        if not _trusted(lib):
+            _build(source, compiler, folder, lib, f"{fun.name()} (whole-record loop)")
+        try:
+            loaded = ctypes.CDLL(str(lib))
+        except OSError as exc:
+            raise SimulationError(f"loading the compiled loop from {lib} failed ({exc}); "
+                                  "delete the file (it is rebuilt on the next call)") from None
+        _libraries[key] = loaded
         return loaded

@@ -61,7 +61,13 @@ class SimulationResult:
 
     def __post_init__(self) -> None:
         for name in self._ARRAYS:
-            arr = np.array(getattr(self, name), dtype=float)
+            value = getattr(self, name)
+            # A read-only float array that owns its data (as simulate passes) is kept;
+            # anything else is copied, so the caller's arrays cannot change the result.
+            if isinstance(value, np.ndarray) and value.dtype == np.float64 \
+                    and value.base is None and not value.flags.writeable:
+                continue
+            arr = np.array(value, dtype=float)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
@@ -123,8 +129,9 @@ class SimulationResult:
 
         The one metrics path: :func:`~suspension_ocp.sim.simulate.simulate` fills
         :attr:`metrics` with ``compute_metrics()``. The travel limit, static wheel
-        load and step come from :attr:`metadata` (``travel_limit_m``,
-        ``static_wheel_load_N``, ``dt_s``, written by ``simulate``). A controller
+        load and sample interval come from :attr:`metadata` (``travel_limit_m``,
+        ``static_wheel_load_N``, ``output_dt_s`` or else ``dt_s``, written by
+        ``simulate``). A controller
         without ``saturated [-]`` flags never saturates: its saturation
         fraction and time are 0. The peak bump-stop and end-stop forces are
         given when the plant has those outputs (results saved before the stops
@@ -168,6 +175,8 @@ class SimulationResult:
         accel = self.signal("body_accel")
         stops = {k: self.signal(k)[mask] if self.has_signal(k) else None
                  for k in ("bump_stop_force", "end_stop_force")}
+        # the interval of the samples kept (store_every plant steps; older results: dt_s)
+        sample_dt = m.get("output_dt_s", m["dt_s"])
         return suspension_metrics(
             body_accel=accel[mask],
             suspension_deflection=self.signal("suspension_deflection")[mask],
@@ -176,9 +185,9 @@ class SimulationResult:
             static_wheel_load=m["static_wheel_load_N"],
             actuator_force=self.actuator_force()[mask],
             saturated=np.zeros(self.time.size)[mask] if sat is None else sat[mask],
-            dt=m["dt_s"],
+            dt=sample_dt,
             **stops,
-        ) | body_comfort_metrics(accel, m["dt_s"], select=mask)
+        ) | body_comfort_metrics(accel, sample_dt, select=mask)
 
     def _window_mask(self, window: Any) -> np.ndarray:
         """Boolean mask of the samples ``t_start <= t < t_end`` of ``window``."""

@@ -38,7 +38,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import time as _time
 import warnings
 from collections import OrderedDict
 from collections.abc import Mapping
@@ -54,17 +53,28 @@ from ..models.plant import Plant
 from ..road import RoadProfile
 from ..validation import check_instance, check_number
 from ..version import __version__
-from .compile import check_compile, compiled_function, will_compile
+from .compile import check_compile, compiled_function, compiled_library
 from .integrators import PlantStepper, plant_stepper, resolve_integrator, rk4_step
 from .result import SimulationResult
+from .rollout import (
+    LoopEngine,
+    RecordSignals,
+    check_memory,
+    check_store_every,
+    densified,
+    loop_shape,
+    loop_source,
+    record_bytes,
+    run_record,
+)
 
 __all__ = [
-    "simulate", "closed_loop_step", "rk4_step", "rollout_function", "BLOCK_PERIODS",
-    "MIN_STEP",
+    "simulate", "closed_loop_step", "rk4_step", "rollout_function", "loop_engine",
+    "BLOCK_PERIODS", "MIN_STEP",
 ]
 
-_CACHE: OrderedDict[tuple, tuple] = OrderedDict()
-_CACHE_SIZE = 32
+_ENGINES: OrderedDict[tuple, tuple] = OrderedDict()
+_ENGINES_SIZE = 32
 
 MIN_STEP = 1e-5
 """Smallest plant step (s) taken without a warning; the step chooser never goes below it."""
@@ -225,28 +235,51 @@ def rollout_function(
 
 
 BLOCK_PERIODS = 1000
-"""Controller frames per roll-out block evaluated by :func:`simulate`."""
+"""Frames per block of the measurement noise's draw (a seed's noise does not depend on
+the engine) and of the interpreted engine's ``mapaccum``."""
 
 
-def _block(plant: Plant, controller: Controller, dt: float, n_sub: int, n_periods: int,
-           compile: bool | str, integrator: str) -> ca.Function:
-    """The roll-out Function of one block, built once per process and reused.
+def loop_engine(plant: Plant, controller: Controller, dt: float, n_sub: int, *,
+                compile: bool | str, integrator: str) -> LoopEngine:
+    """The :class:`LoopEngine` of a closed loop, built once per process and reused.
 
     Keyed by the identity of ``plant`` and ``controller`` (kept alive by the
-    cache so that an id cannot be reused), the grid and the integrator; at most
-    :data:`_CACHE_SIZE` entries, least recently used dropped first.
+    cache, so an id cannot be reused), the step, the compile option and the
+    integrator; the compiled library itself is cached on disk across processes.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller : Controller
+        Built for ``plant``.
+    dt : float
+        Plant step (s).
+    n_sub : int
+        Plant steps per frame (``controller.period / dt``).
+    compile : bool or str
+        ``True``, ``False`` or ``"auto"`` (:func:`~suspension_ocp.sim.compile.check_compile`).
+    integrator : str
+        Plant integrator, resolved (``"rk4"``, ``"ros2"`` or ``"exact"``).
+
+    Returns
+    -------
+    LoopEngine
     """
-    key = (id(plant), id(controller), dt, n_sub, n_periods, compile, integrator)
-    hit = _CACHE.get(key)
+    key = (id(plant), id(controller), dt, n_sub, compile, integrator)
+    hit = _ENGINES.get(key)
     if hit is not None and hit[0] is plant and hit[1] is controller:
-        _CACHE.move_to_end(key)
+        _ENGINES.move_to_end(key)
         return hit[2]
-    fun = rollout_function(plant, controller, dt, n_sub, n_periods, compile=compile,
-                           integrator=integrator)
-    _CACHE[key] = (plant, controller, fun)
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return fun
+    step = densified(closed_loop_step(plant, controller, dt, n_sub, compile=False,
+                                      integrator=integrator))
+    shape = loop_shape(plant, controller, n_sub)
+    library = compiled_library(step, loop_source(step, shape), compile=compile)
+    engine = LoopEngine(step, shape, library)
+    _ENGINES[key] = (plant, controller, engine)
+    while len(_ENGINES) > _ENGINES_SIZE:
+        _ENGINES.popitem(last=False)
+    return engine
 
 
 _check_number = functools.partial(check_number, error=SimulationError)
@@ -263,19 +296,6 @@ class _RoadOnGrid(NamedTuple):
     """(2, n_plant) ``z_r`` at each plant step start (m) and ``dz_r`` over the step (m/s)."""
     n_ctrl: int
     """Controller periods of the run; ``n_plant = n_ctrl * n_sub``."""
-
-
-class _BlockInputs(NamedTuple):
-    """Roll-out inputs padded to ``n_blocks`` whole blocks of ``block`` periods."""
-
-    segments: np.ndarray
-    """(2, n_blocks * block * n_sub) road segments, level road past the run's end."""
-    reference: np.ndarray
-    """(n_r, n_blocks * block) controller reference, the last one held past the end."""
-    noise: np.ndarray
-    """(n_y, n_blocks * block * ticks) measurement noise, one column per measurement."""
-    block: int
-    n_blocks: int
 
 
 def _check_types(plant: Any, controller: Any, sensor_noise: Any, rng: Any) -> None:
@@ -359,14 +379,10 @@ def _check_road(road: Any) -> RoadProfile:
     return road
 
 
-def _sample_road(road: Any, dt: float, period: float, n_sub: int,
-                 duration: float | None) -> _RoadOnGrid:
-    """The road on the plant grid over the run's whole controller periods.
+def _record_periods(road: Any, period: float, duration: float | None) -> int:
+    """The run's whole controller periods: ``duration`` (default the road's) rounded down.
 
-    The road is linear between its samples, so the segments' heights and
-    slopes are exact at every stage of the plant step. ``duration`` (s,
-    default the road's) is rounded down to whole periods and must not run past
-    the road.
+    ``duration`` must not run past the road.
     """
     road = _check_road(road)
     road_end = road.duration
@@ -381,6 +397,19 @@ def _sample_road(road: Any, dt: float, period: float, n_sub: int,
         raise SimulationError(
             f"duration {duration} s is shorter than one controller period ({period} s)"
         )
+    return n_ctrl
+
+
+def _sample_road(road: Any, dt: float, period: float, n_sub: int,
+                 duration: float | None) -> _RoadOnGrid:
+    """The road on the plant grid over the run's whole controller periods.
+
+    The road is linear between its samples, so the segments' heights and
+    slopes are exact at every stage of the plant step. ``duration`` (s,
+    default the road's) is rounded down to whole periods and must not run past
+    the road.
+    """
+    n_ctrl = _record_periods(road, period, duration)
     t_grid = np.arange(n_ctrl * n_sub + 1) * dt
     z = np.interp(t_grid, road.time, road.height)
     return _RoadOnGrid(t_grid, z, np.vstack([z[:-1], np.diff(z) / dt]), n_ctrl)
@@ -428,96 +457,37 @@ def _noise_matrix(plant: Plant, sensor_noise: Mapping[str, float] | None,
     return out
 
 
-def _block_inputs(plant: Plant, road: _RoadOnGrid, reference: np.ndarray, n_sub: int,
-                  sensor_noise: Mapping[str, float] | None,
-                  rng: np.random.Generator | None, ticks: int = 1) -> _BlockInputs:
-    """Road segments, reference and noise of the run, padded to whole blocks.
+def _run_noise(plant: Plant, sensor_noise: Mapping[str, float] | None,
+               rng: np.random.Generator | None, n_ctrl: int, ticks: int) -> np.ndarray:
+    """(n_ctrl ticks, n_y) measurement noise of the run, one row per measurement.
 
-    Every block has :data:`BLOCK_PERIODS` periods (or the whole run if
-    shorter), so one cached Function serves them all; the padding periods run
-    on a level road at the last height and are cut off by :func:`_assemble`.
-    The noise is drawn for the padded length, output by output, one sample
-    per measurement (``ticks`` per frame).
+    Drawn output by output for the run rounded up to whole blocks of
+    :data:`BLOCK_PERIODS` frames and cut, so a seed gives the noise it gave when
+    the run was evaluated block by block.
     """
-    n_ctrl = road.n_ctrl
     block = min(BLOCK_PERIODS, n_ctrl)
-    n_blocks = math.ceil(n_ctrl / block)
-    pad = n_blocks * block - n_ctrl
-    Z, R = road.segments, reference
-    if pad:
-        level = np.vstack([np.full(pad * n_sub, road.height[-1]), np.zeros(pad * n_sub)])
-        Z = np.hstack([Z, level])
-        R = np.hstack([R, np.repeat(R[:, -1:], pad, axis=1)])
-    noise = _noise_matrix(plant, sensor_noise, rng, n_blocks * block * ticks)
-    return _BlockInputs(Z, R, noise, block, n_blocks)
+    padded = math.ceil(n_ctrl / block) * block * ticks
+    return _noise_matrix(plant, sensor_noise, rng, padded)[:, :n_ctrl * ticks].T
 
 
-def _roll_out(fun: ca.Function, inputs: _BlockInputs, n_sub: int,
-              start: tuple[Any, Any, Any],
-              ticks: int = 1) -> tuple[list[tuple[np.ndarray, ...]], float]:
-    """Evaluate ``fun`` block after block, carrying the state; stop at a non-finite state.
-
-    ``start`` is ``(plant state, controller state, previous command)``; the
-    command is carried as the last frame's ``ticks`` commands.
-    Returns the ``(U, Y, X, AUX)`` arrays of each block evaluated and the wall
-    time of the loop (s).
-    """
-    block = inputs.block
-    xp, xc, up = start
-    up = np.tile(np.asarray(up, float).reshape(-1, 1), (1, ticks))
-    chunks: list[tuple[np.ndarray, ...]] = []
-    t0 = _time.perf_counter()
-    for b in range(inputs.n_blocks):
-        cols = slice(b * block * n_sub, (b + 1) * block * n_sub)
-        periods = slice(b * block, (b + 1) * block)
-        noise = slice(b * block * ticks, (b + 1) * block * ticks)
-        XP, XC, U, Y, X, AUX = fun(xp, xc, up, inputs.segments[:, cols],
-                                   inputs.reference[:, periods], inputs.noise[:, noise])
-        X = np.array(X)
-        chunks.append((np.array(U), np.array(Y), X, np.array(AUX)))
-        if not np.all(np.isfinite(X)):
-            break
-        xp, xc, up = XP[:, -1], XC[:, -1], U[:, U.shape[1] - ticks:]
-    return chunks, _time.perf_counter() - t0
-
-
-def _assemble(chunks: list[tuple[np.ndarray, ...]], plant: Plant, controller: Controller,
-              n_ctrl: int, n_sub: int, block: int, dt: float,
-              integrator: str) -> tuple[np.ndarray, ...]:
-    """States, outputs, held commands and aux on the plant grid, padding cut off.
-
-    Returns ``(X, Y, U, A)``, each (n_plant, n); commands and aux are held over
-    the plant steps of their tick. Raises SimulationError with the time of the
-    first non-finite state.
-    """
-    n_plant = n_ctrl * n_sub
-    k = controller.ticks
-    U, Y, X, AUX = (np.hstack([c[i] for c in chunks]) for i in range(4))
-    X = X.T[:n_plant]
-    Y = Y.T[:n_plant]
-    n_done = len(chunks) * block * k
-    m = n_sub // k
-    U = np.repeat(U.reshape(plant.n_inputs, n_done).T[:n_ctrl * k], m, axis=0)
-    A = np.repeat(AUX.reshape(len(controller.aux_names), n_done).T[:n_ctrl * k], m, axis=0)
-    bad = ~np.all(np.isfinite(X), axis=1)
-    if bad.any():
-        k = int(np.argmax(bad))
-        hint = ("integrator='ros2' (stiff-stable) or a smaller dt" if integrator == "rk4"
-                else "a smaller dt")
-        raise SimulationError(
-            f"integration failed at t = {k * dt:.6g} s: the state became NaN or inf "
-            f"(integrator {integrator!r}, dt = {dt} s); try {hint}, or check the parameters"
-        )
-    return X, Y, U, A
+def _failure(failed_at: int, dt: float, integrator: str) -> SimulationError:
+    """The error of a run whose state became non-finite at plant step ``failed_at``."""
+    hint = ("integrator='ros2' (stiff-stable) or a smaller dt" if integrator == "rk4"
+            else "a smaller dt")
+    return SimulationError(
+        f"integration failed at t = {failed_at * dt:.6g} s: the state became NaN or inf "
+        f"(integrator {integrator!r}, dt = {dt} s); try {hint}, or check the parameters"
+    )
 
 
 def _metadata(plant: Plant, controller: Controller, road: RoadProfile, *, dt: float,
               duration: float, wall: float, compile: bool,
               sensor_noise: Mapping[str, float] | None, integrator: dict[str, str],
-              step_choice: dict[str, Any] | None) -> dict[str, Any]:
+              step_choice: dict[str, Any] | None, store_every: int = 1) -> dict[str, Any]:
     """What the run was: package, plant, parameters, controller, road, steps, limits.
 
-    ``travel_limit_m``, ``static_wheel_load_N`` and ``dt_s`` are what
+    ``travel_limit_m``, ``static_wheel_load_N`` and ``output_dt_s`` (the
+    interval of the kept samples, ``store_every`` plant steps) are what
     :meth:`SimulationResult.compute_metrics` judges the run against.
     """
     vehicle = plant.params["vehicle"]
@@ -531,6 +501,8 @@ def _metadata(plant: Plant, controller: Controller, road: RoadProfile, *, dt: fl
         "controller_settings": dict(controller.settings),
         "road": {"name": road.name, "speed_m_s": road.speed, **road.metadata},
         "dt_s": dt,
+        "store_every": store_every,
+        "output_dt_s": dt * store_every,
         "integrator": integrator["used"],
         "integrator_requested": integrator["requested"],
         "step_choice": step_choice or {"how": "dt given by the caller"},
@@ -547,12 +519,17 @@ def _metadata(plant: Plant, controller: Controller, road: RoadProfile, *, dt: fl
 
 
 def _result(plant: Plant, controller: Controller, road: _RoadOnGrid,
-            signals: tuple[np.ndarray, ...], metadata: dict[str, Any]) -> SimulationResult:
-    """The frozen result of ``signals = (X, Y, U, A)``, metrics computed by the result."""
-    X, Y, U, A = signals
+            signals: RecordSignals, metadata: dict[str, Any]) -> SimulationResult:
+    """The frozen result of the kept ``signals``, metrics computed by the result."""
+    rows = signals.rows
+    arrays = (road.time[rows], signals.states, signals.outputs, signals.commands,
+              signals.aux, road.height[rows])
+    for arr in arrays:  # made here, held by nobody else: the result keeps them uncopied
+        if arr.base is None:
+            arr.setflags(write=False)
+    time, X, Y, U, A, z = arrays
     result = SimulationResult(
-        time=road.time[:-1], states=X, outputs=Y, commands=U, aux=A,
-        road_height=road.height[:-1],
+        time=time, states=X, outputs=Y, commands=U, aux=A, road_height=z,
         state_names=plant.state_names, output_names=plant.output_names,
         command_names=controller.command_names, aux_names=controller.aux_names,
         metrics={}, metadata=metadata,
@@ -599,6 +576,8 @@ def simulate(
     sensor_noise: Mapping[str, float] | None = None,
     rng: np.random.Generator | None = None,
     compile: bool | str = "auto",
+    store_every: int = 1,
+    memory_limit: float | None = None,
 ) -> SimulationResult:
     """Simulate ``controller`` on ``plant`` over ``road``.
 
@@ -649,8 +628,22 @@ def simulate(
         so the first time; a few seconds for the hydraulic designs), and the
         CasADi virtual machine runs it otherwise, with a one-line note.
         ``True``: compile, or raise if there is no compiler. ``False``: never
-        compile. The compiled step gives the virtual machine's results; see
-        :mod:`~suspension_ocp.sim.compile` and ``docs/performance.md``.
+        compile. The whole record then runs as one compiled C loop
+        (:mod:`~suspension_ocp.sim.rollout`), which gives the virtual
+        machine's results; see :mod:`~suspension_ocp.sim.compile` and
+        ``docs/performance.md``.
+    store_every : int
+        Keep every ``store_every``-th plant step of the time series (default 1:
+        all). The metrics are then computed from the kept samples (sampled
+        every ``store_every * dt`` s, recorded as ``metadata["output_dt_s"]``):
+        sampling a 10 s hydraulic FPL run every 1 ms instead of every plant step
+        moves its RMS dynamic tire load by a few tenths of a percent.
+    memory_limit : float, optional
+        Bytes the run's time series may take
+        (:func:`~suspension_ocp.sim.rollout.record_bytes`, estimated before
+        anything is allocated); default half of the memory available. A run
+        above it is refused with an error naming the remedies (``store_every``,
+        a shorter run, a larger ``dt``).
 
     Returns
     -------
@@ -667,23 +660,30 @@ def simulate(
         wrong type (a duck-typed road is rejected: a ``RoadProfile`` checks that
         its time starts at 0, increases uniformly and is finite), a bad step,
         integrator, duration, ``x0``, ``reference``, noise request or ``compile``
-        option, a failed compilation, a failed integration, or (``dt=None``) no
-        step that passes the convergence check.
+        option, a failed compilation, a failed integration, a bad ``store_every``,
+        a run whose time series would exceed ``memory_limit``, or (``dt=None``)
+        no step that passes the convergence check.
     """
     compile = check_compile(compile)
     _check_types(plant, controller, sensor_noise, rng)
+    store_every = check_store_every(store_every)
     dt, used, choice = _plant_step_for(plant, controller, dt, integrator)
     n_sub = _check_pair(plant, controller, dt)
+    n_ctrl = _record_periods(road, controller.period, duration)
+    check_memory(record_bytes(loop_shape(plant, controller, n_sub), n_ctrl, store_every),
+                 memory_limit, what=f"{n_ctrl * controller.period:g} s in "
+                                    f"{n_ctrl * n_sub} plant steps of {dt:g} s")
     grid = _sample_road(road, dt, controller.period, n_sub, duration)
     xp0 = _initial_state(plant, x0)
     R = _reference_matrix(controller, reference, grid.n_ctrl)
-    k = controller.ticks
-    inputs = _block_inputs(plant, grid, R, n_sub, sensor_noise, rng, k)
-    fun = _block(plant, controller, dt, n_sub, inputs.block, compile, used)
-    chunks, wall = _roll_out(fun, inputs, n_sub, (xp0, controller.x0, plant.u_eq), k)
-    signals = _assemble(chunks, plant, controller, grid.n_ctrl, n_sub, inputs.block, dt, used)
+    noise = _run_noise(plant, sensor_noise, rng, grid.n_ctrl, controller.ticks)
+    engine = loop_engine(plant, controller, dt, n_sub, compile=compile, integrator=used)
+    signals = run_record(engine, (xp0, controller.x0, plant.u_eq), grid.segments.T, R.T,
+                         noise, grid.n_ctrl, store_every)
+    if signals.failed_at is not None:
+        raise _failure(signals.failed_at, dt, used)
     metadata = _metadata(plant, controller, road, dt=dt, duration=grid.n_ctrl * n_sub * dt,
-                         wall=wall, compile=will_compile(compile), sensor_noise=sensor_noise,
+                         wall=signals.wall, compile=engine.compiled, sensor_noise=sensor_noise,
                          integrator={"used": used, "requested": integrator},
-                         step_choice=choice)
+                         step_choice=choice, store_every=store_every)
     return _result(plant, controller, grid, signals, metadata)
