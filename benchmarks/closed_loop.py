@@ -22,12 +22,19 @@ package when those change. It prints:
 4. ``suspension-ocp reproduce`` (the paper's study: 2 roads x 3 designs, 4
    speeds, the unilateral tire and the optimal bounds) in fresh processes:
    once to warm the cache, then timed, serially and with ``--jobs 2``;
-5. Table 5's three RMS indicators for its six cases against the reference:
-   RK4 at 0.1 ms with the force loop and the outer controllers at 0.2 ms
-   (the designs as first built), the bump sampled at 0.1 ms.
+5. Table 5's three RMS indicators for its six cases against the reference
+   of ``docs/simulation.md`` and ``tests/test_accuracy_gate.py``: the same
+   design, road and controller periods with the plant integrated by RK4 at
+   0.1 ms;
+6. a 10 s FPL run of the shipped car (``load_vehicle("car")``, its actuator)
+   on the hydraulic plant, warm.
 
-Figures, not a pass/fail test. BLAS threads are pinned to one before numpy
-loads; item 1 runs on one core, item 3 on ``--threads``.
+Every speed figure is also given as a ratio against a baseline timed in the
+same run (the scipy + scikit-fuzzy loop; one ``simulate`` call for the batch),
+and with its CPU time: on a machine shared with other jobs the wall times
+move with the load, the CPU times much less. Figures, not a pass/fail test.
+BLAS threads are pinned to one before numpy loads; items 1, 2 and 6 run on one
+core, item 3 on ``--threads``.
 """
 
 from __future__ import annotations
@@ -40,7 +47,6 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import datetime  # noqa: E402
-import inspect  # noqa: E402
 import platform  # noqa: E402
 import shutil  # noqa: E402
 import statistics  # noqa: E402
@@ -60,7 +66,7 @@ import scipy  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import simulation as baseline  # noqa: E402  (the scipy + scikit-fuzzy loop)
 
-from suspension_ocp.road import bump_road, iso8608_road  # noqa: E402
+from suspension_ocp.road import iso8608_road  # noqa: E402
 from suspension_ocp.sim.batch import simulate_batch  # noqa: E402
 from suspension_ocp.sim.compile import find_compiler  # noqa: E402
 from suspension_ocp.sim.simulate import simulate  # noqa: E402
@@ -69,7 +75,6 @@ from suspension_ocp.studies.paper import StudySettings, run_paper_case  # noqa: 
 
 INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
 REFERENCE_DT = 1e-4  # s: RK4 plant step of the reference
-REFERENCE_PERIOD = 2e-4  # s: force loop and outer controllers of the reference
 
 
 def machine() -> list[str]:
@@ -136,8 +141,8 @@ def bench_fpl(repeat: int) -> tuple[Any, Any, Any, float]:
     print(f"   first call {first:.3f} s (builds the roll-out block; compiles it if the cache "
           "is cold)")
     print(f"   warm median of {repeat}: {median * 1e3:.1f} ms (min {min(walls) * 1e3:.1f}, "
-          f"max {max(walls) * 1e3:.1f}); CPU time {cpu * 1e3:.1f} ms a run; roll-out alone "
-          f"{md['wall_time_s'] * 1e3:.1f} ms; target <= 20 ms")
+          f"max {max(walls) * 1e3:.1f}); CPU time {cpu * 1e3:.1f} ms a run; compiled loop "
+          f"alone {md['wall_time_s'] * 1e3:.1f} ms; target <= 20 ms")
     # the same run through simulate_batch, whose block loop reads and writes numpy
     # arrays in place (Function.buffer) instead of converting CasADi DMs
     _, walls_b, batch, cpu_b = _timed(lambda: simulate_batch(
@@ -146,7 +151,7 @@ def bench_fpl(repeat: int) -> tuple[Any, Any, Any, float]:
     print(f"   the same run through simulate_batch (one road, one thread): median "
           f"{statistics.median(walls_b) * 1e3:.1f} ms, CPU {cpu_b * 1e3:.1f} ms, roll-out "
           f"{batch.metadata['wall_time_s'] * 1e3:.1f} ms; identical outputs: {same}")
-    return design, road, result, median
+    return design, road, result, (median, cpu)
 
 
 def _find(settings: Any, key: str) -> Any:
@@ -160,16 +165,30 @@ def _find(settings: Any, key: str) -> Any:
     return None
 
 
-def bench_baseline(design: Any, road: Any, result: Any, median: float, window: float) -> None:
+def bench_baseline(design: Any, road: Any, result: Any, timing: tuple[float, float],
+                   window: float) -> None:
     """Item 2: the scipy + scikit-fuzzy loop of benchmarks/simulation.py, extrapolated."""
-    law, stats = baseline.skfuzzy_fpl_controller(design.controller)
+    ctrl = design.controller
+    multirate: dict[str, Any] = {}
+    if ctrl.ticks > 1:  # the outer FPL with scikit-fuzzy, the force loop at its ticks
+        outer, inner = ctrl.blocks
+        law, stats = baseline.skfuzzy_fpl_controller(outer)
+        multirate = {"inner": baseline.casadi_inner(inner), "ticks": ctrl.ticks,
+                     "xi0": np.asarray(ctrl.x0, float)[outer.n_states:]}
+        xc0 = np.asarray(ctrl.x0, float)[:outer.n_states]
+    else:
+        law, stats = baseline.skfuzzy_fpl_controller(ctrl)
+        xc0 = ctrl.x0
     rhs, outputs = baseline.casadi_plant_functions(design.plant)
+    median, cpu = timing
+    c0 = time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # skfuzzy 0.5 under numpy 2
         run = baseline.scipy_closed_loop(
-            rhs, outputs, law, x0=design.plant.x_eq, xc0=design.controller.x0,
+            rhs, outputs, law, x0=design.plant.x_eq, xc0=xc0,
             u0=design.plant.u_eq, period=design.controller.period, dt=design.dt, road=road,
-            duration=window)
+            duration=window, **multirate)
+    cpu_base = (time.process_time() - c0) / window
     per_s_base = run.wall_time / window
     per_s_proj = median / 10.0
     n_sub = int(round(design.controller.period / design.dt))
@@ -180,13 +199,14 @@ def bench_baseline(design: Any, road: Any, result: Any, median: float, window: f
     print("2. the same loop with scipy (solve_ivp RK45 per period) and scikit-fuzzy "
           f"({mode}), {window:g} s simulated ({stats['samples']} samples), extrapolated")
     print(f"   {per_s_base:.1f} s per simulated second against {per_s_proj * 1e3:.2f} ms: "
-          f"ratio {per_s_base / per_s_proj:.3g} (target >= 10 000)")
+          f"ratio {per_s_base / per_s_proj:.3g} wall, {cpu_base / (cpu / 10.0):.3g} CPU "
+          "(target >= 10 000)")
     print(f"   largest |body accel difference| {diff:.2e} m/s^2 at the controller samples "
           f"(peak {np.max(np.abs(a_sim)):.3g} m/s^2 over the window); largest gain "
           f"difference scikit-fuzzy vs the step {stats['max_gain_diff']:.3f} universe units")
 
 
-def bench_batch(design: Any, seeds: int, threads: int) -> None:
+def bench_batch(design: Any, seeds: int, threads: int, timing: tuple[float, float]) -> None:
     """Item 3: many class C seeds of the FPL through simulate_batch."""
     t0 = time.perf_counter()
     roads = [iso8608_road("C", speed=10.0, duration=10.0, dt=0.01, seed=s)
@@ -203,6 +223,8 @@ def bench_batch(design: Any, seeds: int, threads: int) -> None:
     print(f"   {wall:.1f} s ({wall / seeds * 1e3:.0f} ms a run; roads generated in "
           f"{t_roads:.1f} s, not included); CPU time {cpu:.1f} s ({cpu / wall:.2f} cores "
           "busy on average); target 1000 in < 60 s")
+    print(f"   against {seeds} single runs at item 1's median ({seeds * timing[0]:.1f} s wall, "
+          f"{seeds * timing[1]:.1f} s CPU): ratio {seeds * timing[0] / wall:.2f} wall")
     print(f"   RMS body acceleration over the seeds: mean {accel.mean():.4g} m/s^2, "
           f"std {accel.std(ddof=1) if seeds > 1 else 0.0:.3g}")
 
@@ -232,55 +254,48 @@ def bench_study() -> None:
           "target < 20 s")
 
 
-def reference_design(name: str) -> tuple[Any, Any, float]:
-    """``(plant, controller, dt)`` of the reference: RK4 at 0.1 ms, controllers at 0.2 ms."""
-    from suspension_ocp.control.base import cascade
-    from suspension_ocp.control.force_loop import force_loop
-    from suspension_ocp.control.passive import passive
-    from suspension_ocp.models.coupled import hydraulic_quarter_car
-    from suspension_ocp.models.quarter_car import quarter_car
-    from suspension_ocp.params import VehicleParams
-    from suspension_ocp.studies import designs
-
-    if name == "passive":
-        plant = quarter_car()
-        return plant, passive(plant, period=1e-3), REFERENCE_DT
-    vehicle = VehicleParams.paper()
-    plant = hydraulic_quarter_car(vehicle)
-    outer = designs.OUTER[name](plant, vehicle, 10.0, "C", REFERENCE_PERIOD)
-    ctrl = cascade(outer, force_loop(plant, k_p=designs.FORCE_LOOP_GAIN,
-                                     period=REFERENCE_PERIOD), name=name)
-    return plant, ctrl, REFERENCE_DT
-
-
 def bench_accuracy() -> None:
-    """Item 5: Table 5's indicators, package defaults against the 0.1 ms RK4 reference."""
+    """Item 5: Table 5's indicators, package defaults against RK4 at 0.1 ms, same design."""
     settings = StudySettings()
-    rk4 = {"integrator": "rk4"} if "integrator" in inspect.signature(simulate).parameters \
-        else {}
     print("5. Table 5 (10 s records, 10 m/s): RMS indicators of the package's defaults "
-          "against RK4 at 0.1 ms with controllers at 0.2 ms (percent; target |e| <= 0.5 %)")
+          "against the same design with the plant integrated by RK4 at 0.1 ms (percent; "
+          "target |e| <= 0.5 %)")
     print(f"   {'case':<16}{'accel':>10}{'deflection':>12}{'tire load':>11}   "
           "default plant step / controller period")
     worst = 0.0
     for road_name in ("iso-c", "bump"):
         for name in settings.controllers:
-            design, _, got = run_paper_case(name, road_name, speed=settings.speed,
-                                            settings=settings)
-            plant, ctrl, dt = reference_design(name)
-            road = (bump_road(speed=settings.speed, onset=settings.bump_onset,
-                              duration=settings.duration, dt=REFERENCE_DT)
-                    if road_name == "bump" else
-                    iso8608_road(settings.road_class, speed=settings.speed,
-                                 duration=settings.duration, dt=settings.road_dt,
-                                 seed=settings.seed))
-            ref = simulate(plant, ctrl, road, dt=dt, **rk4)
+            design, road, got = run_paper_case(name, road_name, speed=settings.speed,
+                                               settings=settings)
+            ref = simulate(design.plant, design.controller, road, dt=REFERENCE_DT,
+                           integrator="rk4")
             err = [100 * (got.metrics[k] / ref.metrics[k] - 1) for k in INDICATORS]
             worst = max(worst, *map(abs, err))
             print(f"   {name + ' / ' + road_name:<16}" + "".join(
                 f"{e:>+10.3f} " if i else f"{e:>+10.3f}" for i, e in enumerate(err))
                 + f"   {design.dt * 1e3:g} ms / {design.controller.period * 1e3:g} ms")
     print(f"   largest |error| {worst:.3f} %")
+
+
+def bench_car(repeat: int, timing: tuple[float, float]) -> None:
+    """Item 6: the shipped car's FPL on the hydraulic plant, 10 s, warm."""
+    from suspension_ocp.studies.design_file import load_vehicle
+
+    source = load_vehicle("car")
+    t0 = time.perf_counter()
+    design = build_design("fpl", vehicle=source.vehicle, actuator=source.actuator)
+    built = time.perf_counter() - t0
+    road = iso8608_road("C", speed=10.0, duration=10.0, dt=0.01, seed=2024)
+    first, walls, result, cpu = _timed(
+        lambda: simulate(design.plant, design.controller, road, dt=design.dt), repeat)
+    median = statistics.median(walls)
+    print("6. FPL of the shipped car (load_vehicle('car'), its actuator), 10 s of the class C "
+          "road at 10 m/s, hydraulic plant, one core")
+    print(f"   plant step {design.dt * 1e3:g} ms ({result.metadata['integrator']}), design "
+          f"built in {built:.1f} s, first call {first:.3f} s")
+    print(f"   warm median of {repeat}: {median * 1e3:.1f} ms wall, CPU {cpu * 1e3:.1f} ms "
+          f"(the truck's: {timing[0] * 1e3:.1f} / {timing[1] * 1e3:.1f} ms); target well "
+          "under 1 s")
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -298,13 +313,14 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(line)
     print()
     t0 = time.perf_counter()
-    design, road, result, median = bench_fpl(args.repeat)
-    bench_baseline(design, road, result, median, args.window)
+    design, road, result, timing = bench_fpl(args.repeat)
+    bench_baseline(design, road, result, timing, args.window)
     if not args.skip_batch:
-        bench_batch(design, args.seeds, args.threads)
+        bench_batch(design, args.seeds, args.threads, timing)
     if not args.skip_study:
         bench_study()
     bench_accuracy()
+    bench_car(args.repeat, timing)
     print(f"\nbenchmark ran {time.perf_counter() - t0:.0f} s")
 
 

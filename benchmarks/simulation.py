@@ -192,6 +192,27 @@ def numpy_controller(controller: Controller, plant: Plant) -> ControlLaw | None:
     return None
 
 
+def casadi_inner(block: Controller) -> Callable[..., tuple[np.ndarray, np.ndarray]]:
+    """The inner block of a cascade, ``(xi, y, r) -> (xi_next, u)``, by ``block.step``.
+
+    Parameters
+    ----------
+    block : Controller
+        The inner block (``cascade(...).blocks[1]``).
+
+    Returns
+    -------
+    callable
+    """
+    step = block.step
+
+    def law(xi: np.ndarray, y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        xi_next, u, _ = step(xi, y, r)
+        return np.asarray(xi_next, float).ravel(), np.asarray(u, float).ravel()
+
+    return law
+
+
 def casadi_controller(controller: Controller) -> ControlLaw:
     """``controller.step`` called numerically once per sample (zero reference)."""
     step = controller.step
@@ -219,6 +240,10 @@ def scipy_closed_loop(
     method: str = "RK45",
     rtol: float = 1e-8,
     atol: float | Sequence[float] | None = None,
+    inner: Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+    | None = None,
+    xi0: Sequence[float] = (),
+    ticks: int = 1,
 ) -> BaselineRun:
     """The closed loop of ``simulate`` as a Python loop over ``solve_ivp`` calls.
 
@@ -245,6 +270,15 @@ def scipy_closed_loop(
         Simulated time (s), rounded down to whole periods.
     method, rtol, atol
         Passed to ``solve_ivp``; ``atol`` default ``1e-3 rtol max(|x0_i|, 1)``.
+    inner : callable, optional
+        For a multi-rate cascade: the inner block ``(xi, y, r) -> (xi_next, u)``,
+        run at each of the ``ticks`` ticks of a period on that tick's measurement
+        with ``control``'s command as its reference (``simulate``'s timing);
+        ``control`` is then the outer block, run on the first tick's measurement.
+    xi0 : array_like
+        Initial state of ``inner``.
+    ticks : int
+        Inner ticks per period (1 without ``inner``).
 
     Returns
     -------
@@ -271,25 +305,36 @@ def scipy_closed_loop(
     cmds: list[np.ndarray] = []
     n_rhs = 0
     t_start = time.perf_counter()
+    xi = np.array(xi0, float).ravel()
+    m = n_sub // ticks  # plant steps per tick
+    tick = period / ticks
     for k in range(n_ctrl):
-        t_k = k * period
-        j0 = k * n_sub
-        w_k = np.array([z[j0], slope[j0]])
-        xc, u = control(xc, outputs(x, u, w_k))  # y_k under u_{k-1}
-        states[k] = x
-        outs.append(outputs(x, u, w_k))
-        cmds.append(u)
+        for j in range(ticks):
+            t_j = k * period + j * tick
+            j0 = k * n_sub + j * m
+            w_j = np.array([z[j0], slope[j0]])
+            y = outputs(x, u, w_j)  # y_j under the command still applied
+            if j == 0:
+                xc, demand = control(xc, y)
+            if inner is None:
+                u = demand
+            else:
+                xi, u = inner(xi, y, demand)
+            if j == 0:
+                states[k] = x
+                outs.append(outputs(x, u, w_j))
+                cmds.append(u)
 
-        def f(t: float, xs: np.ndarray, u=u, t_k=t_k, j0=j0) -> np.ndarray:
-            j = j0 + min(max(int((t - t_k) / dt), 0), n_sub - 1)
-            w = np.array([z[j] + (t - j * dt) * slope[j], slope[j]])
-            return rhs(xs, u, w)
+            def f(t: float, xs: np.ndarray, u=u, t_j=t_j, j0=j0) -> np.ndarray:
+                i = j0 + min(max(int((t - t_j) / dt), 0), m - 1)
+                w = np.array([z[i] + (t - i * dt) * slope[i], slope[i]])
+                return rhs(xs, u, w)
 
-        sol = solve_ivp(f, (t_k, t_k + period), x, method=method, rtol=rtol, atol=atol)
-        if not sol.success:
-            raise SimulationError(f"solve_ivp failed at t = {t_k:.6g} s: {sol.message}")
-        n_rhs += sol.nfev
-        x = sol.y[:, -1]
+            sol = solve_ivp(f, (t_j, t_j + tick), x, method=method, rtol=rtol, atol=atol)
+            if not sol.success:
+                raise SimulationError(f"solve_ivp failed at t = {t_j:.6g} s: {sol.message}")
+            n_rhs += sol.nfev
+            x = sol.y[:, -1]
     wall = time.perf_counter() - t_start
     return BaselineRun(time=times, states=states, outputs=np.array(outs),
                        commands=np.array(cmds), wall_time=wall, rhs_evaluations=n_rhs)

@@ -89,6 +89,9 @@ ROS2_GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
 _check_dt = functools.partial(check_number, error=SimulationError)
 
+_LINEAR: dict[int, tuple[Plant, bool]] = {}
+"""is_linear per plant (a symbolic Jacobian a call otherwise: 15 ms on the hydraulic plant)."""
+
 
 class PlantStepper(NamedTuple):
     """One integrator over one plant step, split into a per-tick and a per-step part.
@@ -134,10 +137,17 @@ def is_linear(plant: Plant) -> bool:
     -------
     bool
     """
+    hit = _LINEAR.get(id(plant))
+    if hit is not None and hit[0] is plant:
+        return hit[1]
     x, u, w = _symbols(plant)
     v = ca.vertcat(x, u, w)
     jac = ca.jacobian(plant.dynamics(x, u, w), v)
-    return not bool(ca.depends_on(jac, v))
+    linear = not bool(ca.depends_on(jac, v))
+    if len(_LINEAR) >= 64:
+        _LINEAR.clear()
+    _LINEAR[id(plant)] = (plant, linear)  # the plant kept alive: its id stays its own
+    return linear
 
 
 def has_exact_steps(plant: Plant) -> bool:
