@@ -176,20 +176,22 @@ class LoopEngine:
     """The closed loop of one plant, controller and plant step, over any number of frames.
 
     Built by :func:`~suspension_ocp.sim.simulate.loop_engine`; see the module docstring.
-
-    Parameters
-    ----------
-    step : casadi.Function
-        The frame step, as the interpreted SX Function of
-        :func:`~suspension_ocp.sim.simulate.closed_loop_step` (``compile=False``).
-    shape : LoopShape
-        Its sizes.
-    library : ctypes.CDLL or None
-        The compiled loop (:data:`LOOP_SOURCE`), or None to interpret.
     """
 
     def __init__(self, step: ca.Function, shape: LoopShape,
                  library: ctypes.CDLL | None) -> None:
+        """The engine of ``step``, compiled if ``library`` is given.
+
+        Parameters
+        ----------
+        step : casadi.Function
+            The frame step, as the interpreted SX Function of
+            :func:`~suspension_ocp.sim.simulate.closed_loop_step` (``compile=False``).
+        shape : LoopShape
+            Its sizes.
+        library : ctypes.CDLL or None
+            The compiled loop (:data:`LOOP_SOURCE`), or None to interpret.
+        """
         self.step = step
         self.shape = shape
         self.compiled = library is not None
