@@ -24,6 +24,7 @@ from .control.passive import ideal_force, passive
 from .control.state_feedback import lqg, state_feedback
 from .exceptions import (
     ControllerError,
+    DivergenceError,
     InfeasibleDesignError,
     OutputError,
     ParameterError,
@@ -137,6 +138,7 @@ __all__ = [
     "RoadError",
     "ControllerError",
     "SimulationError",
+    "DivergenceError",
     "SynthesisError",
     "InfeasibleDesignError",
     "OutputError",

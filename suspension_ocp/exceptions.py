@@ -13,6 +13,7 @@ __all__ = [
     "RoadError",
     "ControllerError",
     "SimulationError",
+    "DivergenceError",
     "SynthesisError",
     "InfeasibleDesignError",
     "OutputError",
@@ -38,6 +39,45 @@ class ControllerError(SuspensionOCPError):
 
 class SimulationError(SuspensionOCPError):
     """A simulation request is invalid, or the integration failed (NaN, blow-up)."""
+
+
+class DivergenceError(SimulationError):
+    """A run left the physical envelope or became non-finite (the divergence guard).
+
+    Its attributes ``signal``, ``time`` (s), ``cause`` and ``result`` (the whole
+    record, a ``SimulationResult``, or None) say where and why.
+    """
+
+    def __init__(self, message: str, *, signal: str = "", time: float = float("nan"),
+                 cause: str = "", result: object = None) -> None:
+        """Keep the guard's findings as attributes next to the one-line message.
+
+        Parameters
+        ----------
+        message : str
+            One line naming the signal, the time and the likely cause.
+        signal : str
+            The signal's label.
+        time : float
+            Time of the first sample out of the envelope (s).
+        cause : str
+            The likely cause.
+        result : object, optional
+            The run's whole record (a ``SimulationResult``), for diagnosis.
+        """
+        super().__init__(message)
+        self.signal = signal
+        self.time = time
+        self.cause = cause
+        self.result = result
+
+    def __reduce__(self) -> tuple:
+        # keyword attributes survive pickling (process pools); the record does not travel
+        return (_divergence_error, (self.args[0], self.signal, self.time, self.cause))
+
+
+def _divergence_error(message: str, signal: str, time: float, cause: str) -> DivergenceError:
+    return DivergenceError(message, signal=signal, time=time, cause=cause)
 
 
 class SynthesisError(SuspensionOCPError):

@@ -273,21 +273,22 @@ def test_garbage_road_exits_2_with_one_line_everywhere(capsys, command):
 
 
 def test_iso_h_means_class_h_everywhere(capsys):
-    code, out, _ = run(capsys, "simulate", "--road", "ISO-H", "--duration", "2", "--json")
-    assert code == 0
-    data = json.loads(out)
-    assert data["settings"]["road"] == "iso-h" and data["settings"]["design_road_class"] == "H"
+    # class H (4^5 times class C's roughness) is beyond the truck: the wheel load passes
+    # ten static loads (the tire deflects through its whole section, 0.3 m) and the
+    # divergence guard stops the run with one line instead of printing its metrics
+    code, out, err = run(capsys, "simulate", "--road", "ISO-H", "--duration", "2", "--json")
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "not physical" in lines[0] and "dynamic_tire_load" in lines[0]
     base = json.loads(run(capsys, "simulate", "--road", "iso-c", "--duration", "2",
                           "--json")[1])
     rough = json.loads(run(capsys, "simulate", "--road", "iso-f", "--duration", "2",
                            "--json")[1])
+    assert rough["settings"]["road"] == "iso-f" and rough["settings"]["design_road_class"] == "F"
     # class F has 4^3 times class C's roughness: 8 times the RMS while the passive car
-    # stays linear (inside its bump stops' clearance) ...
+    # stays linear (inside its bump stops' clearance)
     assert rough["bump_stop_engaged_fraction"] == 0.0
     assert rough["rms_body_accel"] / base["rms_body_accel"] == pytest.approx(8.0, rel=1e-6)
-    # ... and class H (4^5) drives the truck into its bump stops, which stiffen it
-    assert data["bump_stop_engaged_fraction"] > 0.05
-    assert data["rms_body_accel"] / base["rms_body_accel"] != pytest.approx(32.0, rel=1e-3)
     code, out, _ = run(capsys, "margins", "--controller", "lqr", "--road", "ISO-D")
     assert code == 0 and "designed for class D" in out
     # on class H no LQR meets the paper's bounds on the truck: the design says so

@@ -51,6 +51,7 @@ def files(tmp_path_factory):
     put("partial.toml", "[vehicle]\nsprung_mass = 500.0\n")
     put("latin1.toml", ("# Fahrzeug \xfcber\n" + vehicle()).encode("latin-1"), binary=True)
     put("stiff_tire.toml", vehicle(tire_stiffness="1e12"))
+    put("very_stiff_tire.toml", vehicle(tire_stiffness="3.8e9"))
     put("good.csv", "distance,height\n0,0\n5,0.01\n10,0\n")
     put("underscore.csv", "0,0\n1,1_000\n2,0\n")
     put("typo_first.csv", "0,0.O1\n1,0\n2,0\n")
@@ -140,6 +141,20 @@ CASES = [
     ("conflict", "margins --controller passive", "active controller"),
     ("conflict", "export --controller passive", "no controller"),
     ("conflict", "actuator", "nothing to do"),
+    ("conflict", "simulate --fault delay:0.001 --fault delay:0.002", "more than once"),
+    ("conflict", "simulate --ideal-force --controller lqr --fault valve@1", "hydraulic"),
+    ("conflict", "faults --controller passive", "active controller"),
+    # --- fault specs (simulate --fault, faults --fault)
+    ("fault spec", "simulate --fault wobble:body_accel", "unknown kind"),
+    ("fault spec", "simulate --fault bias:body_accel", "=VALUE"),
+    ("fault spec", "simulate --fault stuck:body_accel@-1", "--fault"),
+    ("fault spec", "simulate --fault dropout:body_accel@1", "+DURATION"),
+    ("fault spec", "simulate --fault delay:0.5", "0 .. 0.02"),
+    ("fault spec", "simulate --fault supply:2@1", "[0, 1)"),
+    ("fault spec", "simulate --fault bias:bodyaccel=1@0", "bodyaccel"),
+    ("fault spec", "faults --fault noise:body_accel=nan", "--fault"),
+    ("fault spec", "faults --fault valve:1@1", "only @START"),
+    ("fault spec", "faults --ideal-force --controller lqr --fault delay:0.0015", "whole number"),
     # --- input files: missing, not a file, not UTF-8, malformed, wrong values
     ("input file", "simulate --vehicle {missing}", "cannot read"),
     ("input file", "simulate --vehicle {dir}", "folder"),
@@ -184,6 +199,14 @@ CASES = [
     ("resource or physics", "simulate --road bump --duration 0.5", "whole bump"),
     ("resource or physics", "margins --controller lqr --vehicle {stiff_tire.toml}",
      "ill-conditioned"),
+    # --- runs that are not physical: the divergence guard's one line
+    ("resource or physics", "simulate --vehicle {very_stiff_tire.toml} --duration 1",
+     "dynamic_tire_load"),
+    ("resource or physics", "simulate --road iso-h --duration 1", "not physical"),
+    ("resource or physics", "simulate --controller lqg --ideal-force --duration 0.5 "
+     "--sensor-noise body_accel=1e308", "not physical"),
+    ("output path", "faults --out {a_file}", "is a file"),
+    ("output path", "faults --out {foreign}", "another program"),
 ]
 
 
@@ -231,11 +254,11 @@ def test_every_class_of_bad_input_is_tried_on_several_commands():
     kinds: dict[str, set[str]] = {}
     for kind, template, _ in CASES:
         kinds.setdefault(kind, set()).add(template.split()[0] if template else "")
-    assert len(kinds) == 8
+    assert len(kinds) == 9
     assert all(len(cmds) >= 2 for cmds in kinds.values()), kinds
     # every subcommand is in the table
     assert {"simulate", "params", "actuator", "margins", "tune", "bound", "export",
-            "reproduce"} <= set().union(*kinds.values())
+            "reproduce", "faults"} <= set().union(*kinds.values())
 
 
 def test_help_shows_every_option_with_help_text_and_its_default(capsys):

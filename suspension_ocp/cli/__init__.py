@@ -18,7 +18,8 @@ is a library call a notebook could make too. What the command line promises:
   with ``--design``) or two that conflict (``--road`` with
   ``--road-file``) is an error; an option given is honoured (``--road-dt`` with
   the bump or a file).
-* **Result folders are atomic** (``reproduce``, ``tune --out``, ``export --out``):
+* **Result folders are atomic** (``reproduce``, ``tune --out``, ``export --out``,
+  ``faults --out``):
   written into a hidden sibling and renamed into place when complete; an existing
   folder written by the same command is replaced as a whole, anything else is
   refused (:func:`~suspension_ocp.outputs.atomic_directory`).
@@ -40,7 +41,15 @@ import warnings
 from collections.abc import Sequence
 
 from ..exceptions import SuspensionOCPError
-from . import cmd_export, cmd_margins, cmd_params, cmd_simulate, cmd_study, cmd_tune
+from . import (
+    cmd_export,
+    cmd_faults,
+    cmd_margins,
+    cmd_params,
+    cmd_simulate,
+    cmd_study,
+    cmd_tune,
+)
 from .common import Formatter, Parser, one_line
 
 __all__ = ["main", "build_parser"]
@@ -69,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmd_tune.register(sub)
     cmd_study.register(sub)
     cmd_export.register(sub, names)
+    cmd_faults.register(sub, names)
     for action in sub.choices.values():
         action.formatter_class = Formatter
     return parser

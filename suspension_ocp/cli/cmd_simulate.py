@@ -18,6 +18,7 @@ from .common import (
     controller_name,
     count,
     design_spec,
+    fault_spec,
     figure_formats,
     make_road,
     memory_estimate,
@@ -61,6 +62,13 @@ def register(sub: Any, design_names: Sequence[str]) -> None:
                           "body_accel=0.05,suspension_deflection=1e-4")
     sim.add_argument("--noise-seed", type=count, default=None,
                      help="seed of the sensor noise (needs --sensor-noise); default 0")
+    sim.add_argument("--fault", type=fault_spec, action="append", default=None,
+                     metavar="SPEC",
+                     help="a fault, repeatable: bias:SIGNAL=VALUE@T, drift:SIGNAL=RATE@T, "
+                          "stuck:SIGNAL@T, dropout:SIGNAL@T+DURATION, noise:SIGNAL=STD, "
+                          "delay:SECONDS (<= 0.02), supply:FRACTION@T (of p_s), valve@T "
+                          "(spool jams); @T optional, 0 s; e.g. --fault stuck:body_accel@2.0 "
+                          "--fault delay:0.01 --fault supply:0.5@3.0")
     sim.add_argument("--tire", default=None, choices=("linear", "unilateral"),
                      help="linear (the paper's: the tire also pulls; default) or unilateral "
                           "(the wheel leaves the road)")
@@ -124,8 +132,14 @@ def run(args: argparse.Namespace) -> int:
         check_memory(memory_estimate(design.plant, design.controller, dt=step,
                                      duration=road.duration, road_dt=road_dt),
                      f"a {road.duration:g} s run at dt = {step:g} s")
+    plant, controller = design.plant, design.controller
+    if args.fault:
+        from ..studies.faults import apply_faults
+
+        loop = apply_faults(plant, controller, args.fault, noise)
+        plant, controller, noise = loop.plant, loop.controller, loop.sensor_noise
     noise_seed = (0 if args.noise_seed is None else args.noise_seed) if noise else None
-    result = simulate(design.plant, design.controller, road, dt=dt, integrator=args.integrator,
+    result = simulate(plant, controller, road, dt=dt, integrator=args.integrator,
                       duration=road.duration, sensor_noise=noise or None,
                       rng=np.random.default_rng(noise_seed) if noise else None)
     label = road_name if road_name != "file" else f"file:{args.road_file}"
@@ -143,6 +157,7 @@ def run(args: argparse.Namespace) -> int:
         "ideal_force": design.spec.ideal_force,
         "tire": design.spec.tire,
         "sensor_noise": noise,
+        "faults": [f.spec for f in args.fault or ()],
         "noise_seed": noise_seed,
         "vehicle": vehicle_label(args),
         "design_notes": list(design.notes),

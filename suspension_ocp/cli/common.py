@@ -24,6 +24,7 @@ from ..exceptions import SuspensionOCPError
 
 __all__ = [
     "ISO_ROADS", "Parser", "Formatter", "number", "real", "count", "one_line", "noise_spec",
+    "fault_spec",
     "road_name", "figure_formats", "available_memory", "memory_estimate", "check_memory",
     "road_for", "make_road", "design_spec", "vehicle_source", "vehicle", "actuator",
     "vehicle_label", "controller_name", "design_road", "build", "fixed_by_design",
@@ -192,6 +193,27 @@ def noise_spec(text: str) -> dict[str, float]:
             raise argparse.ArgumentTypeError(f"std of {name!r} {exc}") from None
         out[name] = std
     return out
+
+
+def fault_spec(text: str) -> Any:
+    """argparse type of ``--fault``: one spec, read by
+    :func:`~suspension_ocp.studies.faults.parse_fault`.
+
+    Parameters
+    ----------
+    text : str
+        The argument as typed, e.g. ``stuck:body_accel@2.0``.
+
+    Returns
+    -------
+    Fault
+    """
+    from ..studies.faults import parse_fault
+
+    try:
+        return parse_fault(text)
+    except SuspensionOCPError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix(f"--fault {text!r}: ")) from None
 
 
 def road_name(text: str) -> str:

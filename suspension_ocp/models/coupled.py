@@ -65,6 +65,7 @@ __all__ = [
     "HYDRAULIC_OUTPUTS",
     "SPOOL_COMMAND",
     "hydraulic_quarter_car",
+    "hydraulic_quarter_car_expressions",
     "stiffness_survey",
     "actuator_report",
 ]
@@ -94,6 +95,55 @@ masses, ``bump_stop_force`` the vehicle's bump stops), then A1 p_1 - A2 p_2, p_L
 p_2, x_v, v_p, the total relief plus make-up flow (nonzero only when a chamber
 leaves [p_o, p_s]) and the end caps' contact force F_e (nonzero only beyond the
 stroke, and part of ``actuator_force``)."""
+
+
+def hydraulic_quarter_car_expressions(
+    vehicle: VehicleParams, actuator: ActuatorParams, x: Any, u: Any, w: Any, *,
+    static_force: float, tire: str = "linear",
+) -> tuple[Any, Any]:
+    """The state derivative and outputs of :func:`hydraulic_quarter_car` as expressions.
+
+    Shared by the plant and its fault variants (:mod:`~suspension_ocp.models.faults`),
+    which evaluate it with other actuator parameters about the same static load.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        The quarter car.
+    actuator : ActuatorParams
+        The cylinder and valve.
+    x, u, w : casadi.SX
+        State (:data:`HYDRAULIC_STATES`), spool command and road ``[z_r, dz_r]``.
+    static_force : float
+        F_0 (N), the force the cylinder carries statically.
+    tire : str
+        ``"linear"`` or ``"unilateral"``.
+
+    Returns
+    -------
+    tuple
+        ``(xdot, y)``, y in :data:`HYDRAULIC_OUTPUTS` order.
+    """
+    x_p = x[0]
+    v_p = x[2] - x[3]
+    hyd = hydraulic_expressions(
+        actuator, x_p, v_p, x[4], x[5], x[6], u[0], static_force=static_force
+    )
+    xdot_qc, y_qc = quarter_car_expressions(vehicle, x[:4], hyd.force, w, tire=tire)
+    xdot = ca.vertcat(xdot_qc, hyd.spool_rate, hyd.pressure_rate_1, hyd.pressure_rate_2)
+    check_flow = hyd.relief_flow_1 + hyd.relief_flow_2 + hyd.makeup_flow_1 + hyd.makeup_flow_2
+    y = ca.vertcat(
+        *y_qc,
+        hyd.pressure_force,
+        hyd.load_pressure,
+        x[5],
+        x[6],
+        x[4],
+        v_p,
+        check_flow,
+        hyd.end_stop_force,
+    )
+    return xdot, y
 
 
 def hydraulic_quarter_car(
@@ -130,25 +180,8 @@ def hydraulic_quarter_car(
     x = ca.SX.sym("x", len(HYDRAULIC_STATES))
     u = ca.SX.sym("u", 1)
     w = ca.SX.sym("w", 2)
-    x_p = x[0]
-    v_p = x[2] - x[3]
-    hyd = hydraulic_expressions(
-        actuator, x_p, v_p, x[4], x[5], x[6], u[0], static_force=op.static_force
-    )
-    xdot_qc, y_qc = quarter_car_expressions(vehicle, x[:4], hyd.force, w, tire=tire)
-    xdot = ca.vertcat(xdot_qc, hyd.spool_rate, hyd.pressure_rate_1, hyd.pressure_rate_2)
-    check_flow = hyd.relief_flow_1 + hyd.relief_flow_2 + hyd.makeup_flow_1 + hyd.makeup_flow_2
-    y = ca.vertcat(
-        *y_qc,
-        hyd.pressure_force,
-        hyd.load_pressure,
-        x[5],
-        x[6],
-        x[4],
-        v_p,
-        check_flow,
-        hyd.end_stop_force,
-    )
+    xdot, y = hydraulic_quarter_car_expressions(vehicle, actuator, x, u, w,
+                                                static_force=op.static_force, tire=tire)
     x_eq = np.zeros(len(HYDRAULIC_STATES))
     x_eq[4:] = (op.spool_position, op.chamber_pressure_1, op.chamber_pressure_2)
     # Order-one units for implicit integrators: the travel limit, the static tire
@@ -165,7 +198,8 @@ def hydraulic_quarter_car(
         output_names=HYDRAULIC_OUTPUTS,
         x_eq=x_eq,
         u_eq=np.array([op.spool_position]),
-        params={"vehicle": vehicle, "actuator": actuator, "operating_point": op},
+        params={"vehicle": vehicle, "actuator": actuator, "operating_point": op,
+                "tire": tire},
         state_scale=scale,
         notes=(
             f"tire model: {tire}",

@@ -55,6 +55,7 @@ from ..road import RoadProfile
 from ..validation import check_instance, check_number
 from ..version import __version__
 from .compile import check_compile, compiled_function, will_compile
+from .guard import check_result, guard_limits
 from .integrators import PlantStepper, plant_stepper, resolve_integrator, rk4_step
 from .result import SimulationResult
 
@@ -669,6 +670,11 @@ def simulate(
         integrator, duration, ``x0``, ``reference``, noise request or ``compile``
         option, a failed compilation, a failed integration, or (``dt=None``) no
         step that passes the convergence check.
+    DivergenceError
+        (a ``SimulationError``) for a run that is not physical: a non-finite
+        signal, or travel, wheel load, body acceleration or chamber pressure
+        beyond :func:`~suspension_ocp.sim.guard.guard_limits` (the divergence
+        guard, :mod:`~suspension_ocp.sim.guard`); its ``.result`` holds the record.
     """
     compile = check_compile(compile)
     _check_types(plant, controller, sensor_noise, rng)
@@ -686,4 +692,5 @@ def simulate(
                          wall=wall, compile=will_compile(compile), sensor_noise=sensor_noise,
                          integrator={"used": used, "requested": integrator},
                          step_choice=choice)
-    return _result(plant, controller, grid, signals, metadata)
+    return check_result(_result(plant, controller, grid, signals, metadata),
+                        guard_limits(plant))
