@@ -19,7 +19,7 @@ import scipy.linalg
 
 from suspension_ocp.control.base import make_controller
 from suspension_ocp.control.passive import passive
-from suspension_ocp.exceptions import SimulationError
+from suspension_ocp.exceptions import DivergenceError, SimulationError
 from suspension_ocp.models.plant import Plant
 from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.road import bump_road, flat_road
@@ -254,7 +254,13 @@ def test_ros2_stays_finite_and_accurate_where_rk4_diverges(hplant):
     assert np.min(lam.real) < -1.5e4
     with pytest.raises(SimulationError, match="integration failed"):
         simulate(hplant, ctrl, road, dt=1e-3, integrator="rk4")
-    coarse = simulate(hplant, ctrl, road, dt=1e-3, integrator="ros2")
+    # ROS2 stays finite, but its first 1 ms step overshoots the rod chamber's pressure
+    # past the relief band (the fine reference stays inside it): the divergence guard
+    # says so; the record it carries is still within 3 % of the reference
+    with pytest.raises(DivergenceError, match="chamber_pressure") as err:
+        simulate(hplant, ctrl, road, dt=1e-3, integrator="ros2")
+    coarse = err.value.result
+    assert err.value.time == pytest.approx(1e-3)
     assert np.all(np.isfinite(coarse.states))
     # Measured: the final deflection 1.2 % off at 1 ms; every mechanical state within 1.7 %
     # of its swing over the run at 0.5 ms, the check valves' peak flow within 1.2 %.

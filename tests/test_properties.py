@@ -150,7 +150,12 @@ def energy_balance(v: so.VehicleParams, road: so.RoadProfile, dt: float = 1e-3):
     """(residual, implied dissipation, scale, stop engaged) of a passive run, in J."""
     plant = energy_plant(v)
     # RK4 explicitly: the residual's order (dt^4) is part of the test
-    res = so.simulate(plant, so.passive(plant, period=dt), road, dt=dt, integrator="rk4")
+    try:
+        res = so.simulate(plant, so.passive(plant, period=dt), road, dt=dt, integrator="rk4")
+    except so.DivergenceError as err:
+        # a 30 cm bump can throw a car with 30 mm of travel through its bumper's cushion:
+        # not physical (the guard says so), but the balance is the integrator's and holds
+        res = err.result
     X = res.states
     lim, k, de = v.travel_limit, v.bump_stop_stiffness, v.bump_stop_engagement
     stored = (0.5 * v.sprung_mass * X[:, 2] ** 2 + 0.5 * v.unsprung_mass * X[:, 3] ** 2

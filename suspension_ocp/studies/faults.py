@@ -392,7 +392,7 @@ def _figure(rows: Sequence[Mapping[str, Any]], title: str) -> Any:
         ("rms_body_accel_ratio", "RMS body accel / fault-free [-]"),
         ("rms_suspension_deflection_ratio", "RMS deflection / fault-free [-]"),
         ("rms_dynamic_tire_load_ratio", "RMS tire load / fault-free [-]")), title=title)
-    fig.set_size_inches(12.0, 5.0)
+    fig.set_size_inches(12.0, 6.0)
     for ax in fig.axes:
         ax.tick_params(axis="x", labelrotation=90, labelsize="small")
     return fig
