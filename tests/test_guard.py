@@ -211,3 +211,17 @@ def test_the_cli_turns_a_run_that_is_not_physical_into_one_line_and_exit_2(capsy
         lines = cap.err.strip().splitlines()
         assert code == 2 and cap.out == "", cap.err
         assert len(lines) == 1 and "not physical" in lines[0] and "likely cause" in lines[0]
+
+
+def test_a_batch_names_the_road_that_is_not_physical():
+    from suspension_ocp.sim.batch import simulate_batch
+
+    design = so.build_design("passive")
+    roads = [so.bump_road(height=h, speed=10.0, duration=2.0, dt=design.dt)
+             for h in (0.11, 1.0)]
+    with pytest.raises(DivergenceError, match=r"^roads\[1\]: the run is not physical") as err:
+        simulate_batch(design.plant, design.controller, roads, dt=design.dt)
+    # the same finding as simulate on that road alone
+    with pytest.raises(DivergenceError) as alone:
+        so.simulate(design.plant, design.controller, roads[1], dt=design.dt)
+    assert (err.value.signal, err.value.time) == (alone.value.signal, alone.value.time)

@@ -29,13 +29,14 @@ import casadi as ca
 import numpy as np
 
 from ..control.base import Controller
-from ..exceptions import ControllerError, SimulationError
+from ..exceptions import ControllerError, DivergenceError, SimulationError
 from ..models.plant import Plant
 from ..progress import Progress
 from ..road import RoadProfile
 from ..validation import check_number
 from ..version import __version__
 from .compile import check_compile, will_compile
+from .guard import check_result, guard_limits
 from .result import SimulationResult
 from .simulate import BLOCK_PERIODS, rollout_function
 
@@ -210,6 +211,9 @@ def simulate_batch(
         For an empty ``roads``, an entry that is not a ``RoadProfile``, roads
         of different lengths without ``duration``, bad options, or a run whose
         state becomes non-finite (the message names the road and the time).
+    DivergenceError
+        (a ``SimulationError``) for a run that is not physical, as ``simulate``'s
+        divergence guard (:mod:`~suspension_ocp.sim.guard`); the message names the road.
     ControllerError
         If ``controller`` was built for another plant.
     """
@@ -246,6 +250,11 @@ def simulate_batch(
                              wall=wall / len(members), compiled=compiled, index=start + k,
                              size=len(roads), threads=threads)
             result = _result(plant, controller, t_grid, z, signals, meta)
+            try:
+                check_result(result, guard_limits(plant))
+            except DivergenceError as err:
+                raise DivergenceError(f"roads[{start + k}]: {err}", signal=err.signal,
+                                      time=err.time, cause=err.cause, result=result) from None
             out.append(dict(result.metrics) if metrics_only else result)
         bar.advance(f"roads {start + 1}-{start + len(members)}", steps=len(members))
     bar.close()
