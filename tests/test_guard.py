@@ -225,3 +225,16 @@ def test_a_batch_names_the_road_that_is_not_physical():
     with pytest.raises(DivergenceError) as alone:
         so.simulate(design.plant, design.controller, roads[1], dt=design.dt)
     assert (err.value.signal, err.value.time) == (alone.value.signal, alone.value.time)
+
+
+@pytest.mark.parametrize(("kwargs", "fragment"), [
+    ({"travel": -0.1}, "travel must be > 0 m"),
+    ({"body_accel": float("nan")}, "body_accel must be finite"),
+    ({"tire_load": "big"}, "tire_load"),
+    ({"pressure": (2e7, 1e6)}, "low < high"),
+    ({"pressure": 5.0}, "(low, high)"),
+])
+def test_bad_limits_are_refused(kwargs, fragment):
+    with pytest.raises(SimulationError) as err:
+        GuardLimits(**kwargs)
+    assert fragment in str(err.value)

@@ -37,6 +37,7 @@ from ..labels import plain_labels, strip_unit, unit_of
 from ..models.hydraulic.chamber import check_valve_margin
 from ..models.plant import Plant
 from ..params import GRAVITY
+from ..validation import check_number
 from .result import SimulationResult
 
 __all__ = [
@@ -79,6 +80,9 @@ above the paper's bump's 3.56 m/s approach speed and the 0.2-2 m/s of road
 driving; the band is ``check_valve_margin(actuator, 5.0)`` (1.87 MPa by default)."""
 
 
+_UNITS = {"travel": "m", "body_accel": "m/s^2", "tire_load": "N"}
+
+
 @dataclasses.dataclass(frozen=True)
 class GuardLimits:
     """Where a run stops being physical; ``None`` leaves a check out.
@@ -102,6 +106,24 @@ class GuardLimits:
     body_accel: float | None = None
     tire_load: float | None = None
     pressure: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("travel", "body_accel", "tire_load"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, check_number(name, value, _UNITS[name],
+                                                            error=SimulationError))
+        if self.pressure is not None:
+            try:
+                low, high = (check_number("pressure", p, "Pa", minimum=None,
+                                          error=SimulationError) for p in self.pressure)
+            except (TypeError, ValueError) as exc:
+                raise SimulationError(f"pressure must be (low, high) in Pa or None; got "
+                                      f"{self.pressure!r} ({exc})") from None
+            if not low < high:
+                raise SimulationError(f"pressure must be (low, high) with low < high; got "
+                                      f"{self.pressure!r}")
+            object.__setattr__(self, "pressure", (low, high))
 
     def to_dict(self) -> dict[str, Any]:
         """The bounds as plain numbers (``None`` where a check is left out)."""

@@ -37,6 +37,7 @@ import numpy as np
 from ..control.base import Controller
 from ..control.faults import MAX_LOOP_DELAY, SensorFault, with_sensor_faults
 from ..exceptions import DivergenceError, SimulationError
+from ..labels import strip_unit
 from ..models.faults import stuck_valve, supply_loss
 from ..models.plant import Plant
 from ..outputs import atomic_directory
@@ -247,7 +248,7 @@ def apply_faults(plant: Plant, controller: Controller, faults: Sequence[Any],
         if f.kind in ("bias", "drift", "stuck", "dropout"):
             sensors.append(SensorFault(f.kind, f.signal, f.start, f.value, f.duration))
         elif f.kind == "noise":
-            name = plant.output_names[plant.output_index(f.signal)].split(" [")[0]
+            name = strip_unit(plant.output_names[plant.output_index(f.signal)])
             noise[name] = math.hypot(noise.get(name, 0.0), f.value)
         elif f.kind == "delay":
             delay = f.value
@@ -268,7 +269,9 @@ def _row(label: str, result: Any, base: Mapping[str, float] | None,
     row: dict[str, Any] = {"fault": label}
     for key in _INDICATORS:
         row[key] = m[key]
-        row[f"{key}_ratio"] = m[key] / base[key] if base and base[key] else 1.0
+        # the fault-free run is its own reference (1); a zero reference has no ratio
+        row[f"{key}_ratio"] = (1.0 if base is None else
+                               m[key] / base[key] if base[key] else float("nan"))
     row["tire_lift_off_fraction"] = m["tire_lift_off_fraction"]
     row["actuator_saturation_fraction"] = m["actuator_saturation_fraction"]
     row["physical"] = error is None
