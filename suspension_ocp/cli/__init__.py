@@ -19,7 +19,7 @@ is a library call a notebook could make too. What the command line promises:
   ``--road-file``) is an error; an option given is honoured (``--road-dt`` with
   the bump or a file).
 * **Result folders are atomic** (``reproduce``, ``tune --out``, ``export --out``,
-  ``frequency --out``):
+  ``frequency --out``, ``faults --out``):
   written into a hidden sibling and renamed into place when complete; an existing
   folder written by the same command is replaced as a whole, anything else is
   refused (:func:`~suspension_ocp.outputs.atomic_directory`).
@@ -44,6 +44,7 @@ from typing import Any
 from ..exceptions import SuspensionOCPError
 from . import (
     cmd_export,
+    cmd_faults,
     cmd_frequency,
     cmd_margins,
     cmd_params,
@@ -80,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmd_tune.register(sub)
     cmd_study.register(sub)
     cmd_export.register(sub, names)
+    cmd_faults.register(sub, names)
     for action in sub.choices.values():
         action.formatter_class = Formatter
     return parser

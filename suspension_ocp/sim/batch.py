@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..control.base import Controller
-from ..exceptions import SimulationError
+from ..exceptions import DivergenceError, SimulationError
 from ..models.plant import Plant
 from ..progress import Progress
 from ..road import RoadProfile
@@ -153,6 +153,9 @@ def simulate_batch(
         of different lengths without ``duration``, bad options, a batch that
         would exceed ``memory_limit``, or a run that fails (the message names
         the road; a state that becomes non-finite gives the time).
+    DivergenceError
+        (a ``SimulationError``) for a run that is not physical, as ``simulate``'s
+        divergence guard (:mod:`~suspension_ocp.sim.guard`); the message names the road.
     ControllerError
         If ``controller`` was built for another plant.
     """
@@ -185,6 +188,9 @@ def simulate_batch(
             result = simulate(plant, controller, roads[i], dt=dt, integrator=integrator,
                               duration=duration, x0=x0, compile=compile,
                               store_every=store_every, memory_limit=memory_limit)
+        except DivergenceError as err:  # keeps its type, signal, time and record
+            raise DivergenceError(f"roads[{i}] ({roads[i].name}): {err}", signal=err.signal,
+                                  time=err.time, cause=err.cause, result=err.result) from None
         except SimulationError as exc:
             raise SimulationError(f"roads[{i}] ({roads[i].name}): {exc}") from None
         if metrics_only:

@@ -54,6 +54,7 @@ from ..road import RoadProfile
 from ..validation import check_instance, check_number
 from ..version import __version__
 from .compile import check_compile, compiled_function, compiled_library
+from .guard import check_result, guard_limits
 from .integrators import PlantStepper, plant_stepper, resolve_integrator, rk4_step
 from .result import SimulationResult
 from .rollout import (
@@ -663,6 +664,11 @@ def simulate(
         option, a failed compilation, a failed integration, a bad ``store_every``,
         a run whose time series would exceed ``memory_limit``, or (``dt=None``)
         no step that passes the convergence check.
+    DivergenceError
+        (a ``SimulationError``) for a run that is not physical: a non-finite
+        signal, or travel, wheel load, body acceleration or chamber pressure
+        beyond :func:`~suspension_ocp.sim.guard.guard_limits` (the divergence
+        guard, :mod:`~suspension_ocp.sim.guard`); its ``.result`` holds the record.
     """
     compile = check_compile(compile)
     _check_types(plant, controller, sensor_noise, rng)
@@ -686,4 +692,5 @@ def simulate(
                          wall=signals.wall, compile=engine.compiled, sensor_noise=sensor_noise,
                          integrator={"used": used, "requested": integrator},
                          step_choice=choice, store_every=store_every)
-    return _result(plant, controller, grid, signals, metadata)
+    return check_result(_result(plant, controller, grid, signals, metadata),
+                        guard_limits(plant))
