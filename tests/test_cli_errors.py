@@ -78,6 +78,8 @@ CASES = [
     ("malformed number", "simulate --noise-seed 0x10 --sensor-noise body_accel=1", "--noise-seed"),
     ("malformed number", "margins --min-phase-margin-deg 4five", "--min-phase-margin-deg"),
     ("malformed number", "tune --pareto two", "--pareto"),
+    ("malformed number", "reproduce --seeds many", "--seeds"),
+    ("malformed number", "reproduce --sweep-seeds 2.5", "--sweep-seeds"),
     ("malformed number", "bound --road-dt 0,01", "--road-dt"),
     ("malformed number", "export --speed ten", "--speed"),
     # --- non-finite numbers
@@ -97,6 +99,8 @@ CASES = [
     ("non-finite number", "simulate --vehicle {nan.toml}", "travel_limit must be finite"),
     # --- numbers out of range
     ("out of range", "simulate --speed 0", "--speed"),
+    ("out of range", "reproduce --seeds 1", "--seeds"),
+    ("out of range", "reproduce --sweep-seeds 0", "--sweep-seeds"),
     ("out of range", "simulate --speed -3", "--speed"),
     ("out of range", "simulate --duration -1", "--duration"),
     ("out of range", "simulate --duration 0", "--duration"),

@@ -46,8 +46,23 @@ def register(sub: Any) -> None:
     rep.add_argument("--jobs", type=count, default=1,
                      help="worker processes for the runs (1: this process); the files do not "
                           "depend on it")
+    rep.add_argument("--seeds", type=_records, default=None, metavar="N",
+                     help="road seeds of the Monte Carlo Table 5 (>= 2; default 64, or 3 "
+                          "with --fast)")
+    rep.add_argument("--sweep-seeds", type=_records, default=None, metavar="N",
+                     help="road seeds per speed of the speed sweep with intervals (>= 2; "
+                          "default 16, or 2 with --fast)")
     add_vehicle(rep)
     rep.set_defaults(func=run_reproduce)
+
+
+def _records(text: str) -> int:
+    """argparse type: a number of records, an integer >= 2 (an interval needs two)."""
+    value = count(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 2 (records; an interval "
+                                         f"needs two); got {text!r}")
+    return value
 
 
 def _source(args: argparse.Namespace) -> dict[str, Any]:
@@ -103,8 +118,14 @@ def run_reproduce(args: argparse.Namespace) -> int:
     int
         Exit status.
     """
+    from ..studies.monte_carlo import MonteCarloSettings
     from ..studies.paper import STUDY_WRITER, run_paper_study
 
     out = check_output_dir("--out", args.out, command=STUDY_WRITER)
-    run_paper_study(out, fast=args.fast, progress=True, jobs=args.jobs, **_source(args))
+    base = MonteCarloSettings(n_seeds=3, sweep_seeds=2) if args.fast else MonteCarloSettings()
+    mc = MonteCarloSettings(
+        n_seeds=base.n_seeds if args.seeds is None else args.seeds,
+        sweep_seeds=base.sweep_seeds if args.sweep_seeds is None else args.sweep_seeds)
+    run_paper_study(out, fast=args.fast, progress=True, jobs=args.jobs, monte_carlo=mc,
+                    **_source(args))
     return 0

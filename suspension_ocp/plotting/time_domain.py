@@ -177,6 +177,7 @@ def plot_speed_sweep(
     ),
     fig: Any = None,
     title: str | None = None,
+    intervals: Mapping[str, Mapping[str, Sequence[float]]] | None = None,
 ) -> Any:
     """Grouped bars over speed, like the paper's Figure 8: ``table[controller][metric][i]``.
 
@@ -193,6 +194,10 @@ def plot_speed_sweep(
         Figure to draw on (empty); default a new one.
     title : str, optional
         Figure title; default none.
+    intervals : mapping, optional
+        Half-widths of confidence intervals in ``table``'s shape
+        (``intervals[controller][metric][i]``), drawn as error bars; a
+        controller or metric it leaves out has none.
 
     Returns
     -------
@@ -201,13 +206,16 @@ def plot_speed_sweep(
     """
     if fig is None:
         fig = plt.figure(figsize=(12, 3.4), layout="constrained")
+    intervals = intervals or {}
     axes = fig.subplots(1, len(metrics), squeeze=False)[0]
     names = list(table)
     x = np.arange(len(speeds_kmh))
     width = 0.8 / max(len(names), 1)
     for ax, (key, lab) in zip(axes, metrics):
         for i, n in enumerate(names):
-            ax.bar(x + (i - (len(names) - 1) / 2) * width, table[n][key], width, label=n)
+            err = intervals.get(n, {}).get(key)
+            ax.bar(x + (i - (len(names) - 1) / 2) * width, table[n][key], width, label=n,
+                   yerr=None if err is None else np.asarray(err, dtype=float), capsize=3)
         ax.set_xticks(x, [f"{s:g} km/h" for s in speeds_kmh])
         ax.set_title(lab, fontsize="medium")
         ax.grid(True, axis="y", alpha=0.3)

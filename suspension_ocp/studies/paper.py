@@ -36,6 +36,14 @@ from ..version import __version__
 from .design_file import DesignSpec
 from .design_rules import force_limit
 from .designs import DESIGNS, FORCE_LOOP_PERIOD, OUTER_PERIOD, build_design
+from .monte_carlo import MonteCarloSettings
+from .study_tables import (
+    readme_findings,
+    run_study_tables,
+    study_table_steps,
+    sweep_means,
+    write_study_tables,
+)
 
 __all__ = ["StudySettings", "PAPER_TABLE5", "LABELS", "STUDY_WRITER", "run_paper_study",
            "run_paper_case", "design_scores", "study_design"]
@@ -295,6 +303,7 @@ def run_paper_study(
     vehicle: Any = None,
     actuator: Any = None,
     design: DesignSpec | None = None,
+    monte_carlo: MonteCarloSettings | None = None,
 ) -> dict[str, Any]:
     """Run the study and write its files to ``out_dir``.
 
@@ -324,11 +333,16 @@ def run_paper_study(
     design : DesignSpec, optional
         A design file's contents: its vehicle and actuator, and its design's
         choices (:func:`study_design`).
+    monte_carlo : MonteCarloSettings, optional
+        Seeds of the Monte Carlo Table 5 and speed sweep
+        (:mod:`~suspension_ocp.studies.study_tables`); default
+        ``MonteCarloSettings()``, or 3 and 2 seeds with ``fast``.
 
     Returns
     -------
     dict
-        ``{"table5": {road: {controller: metrics}}, "sweep": {...}}``.
+        ``{"table5": {road: {controller: metrics}}, "sweep": {...}, "monte_carlo":
+        StudyTables}``.
 
     Raises
     ------
@@ -339,6 +353,12 @@ def run_paper_study(
     jobs = _check_jobs(jobs)
     if fast:
         settings = dataclasses.replace(settings, duration=2.0)
+    if monte_carlo is None:
+        monte_carlo = MonteCarloSettings(n_seeds=3, sweep_seeds=2) if fast else \
+            MonteCarloSettings()
+    if not isinstance(monte_carlo, MonteCarloSettings):
+        raise SimulationError(f"monte_carlo must be a MonteCarloSettings; got "
+                              f"{type(monte_carlo).__name__}")
     out = check_output_dir("out_dir", out_dir, command=STUDY_WRITER)
     names = _available(settings.controllers)
     source = dict(vehicle=vehicle, actuator=actuator, design=design)
@@ -347,7 +367,8 @@ def run_paper_study(
     tasks: list[tuple[Any, ...]] = [("table", r, n) for r in ("iso-c", "bump") for n in names]
     tasks += [("sweep", kmh, n) for kmh in settings.sweep_speeds_kmh for n in names]
     tasks += [("unilateral", n) for n in ("passive", "fpl") if n in names]
-    bar = Progress("study", len(tasks) + 2, enabled=progress)
+    bar = Progress("study", len(tasks) + 2 + study_table_steps(settings, monte_carlo, names),
+                   enabled=progress)
     if jobs > 1:
         # Build each design once here: workers forked from this process inherit the
         # cached LQR weight search and fuzzy surface instead of each redoing them.
@@ -361,6 +382,8 @@ def run_paper_study(
         bound_tasks = [("bound", r, records[r]) for r in ("iso-c", "bump")]
         bound_values = _run_tasks(bound_tasks, settings, tuple(names), source, pool=pool,
                                   bar=bar)
+        tables = run_study_tables(settings, monte_carlo, controllers=names, source=source,
+                                  executor=pool, progress=bar)
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
@@ -396,13 +419,17 @@ def run_paper_study(
     with atomic_directory(out, command=STUDY_WRITER, name="out_dir") as tmp:
         _write_bound(tmp, bounds, context)
         _write_table5(tmp, table, names)
+        extra = write_study_tables(tmp, tables, road_class=settings.road_class,
+                                   duration=settings.duration)
+        with open(tmp / "table5.md", "a", encoding="utf-8") as fh:
+            fh.write("\n" + "\n".join(extra))
         _write_sweep(tmp, settings, sweep, names)
-        _write_figures(tmp, settings, roads, runs, sweep, names)
+        _write_figures(tmp, settings, roads, runs, sweep_means(tables), names)
         _write_metrics_json(tmp, settings, table, sweep, runs, fast, unilateral)
-        _write_readme(tmp, settings, table, sweep, names, fast, unilateral, context)
+        _write_readme(tmp, settings, table, sweep, names, fast, unilateral, context, tables)
     Progress("study", enabled=progress).note(
         f"done in {time.perf_counter() - started:.1f} s; wrote {out}/")
-    return {"table5": table, "sweep": sweep}
+    return {"table5": table, "sweep": sweep, "monte_carlo": tables}
 
 
 def _write_table5(out: Path, table: dict, names: list[str]) -> None:
@@ -518,9 +545,10 @@ def _write_figures(out: Path, settings, roads, runs, sweep, names) -> None:
     save_figure(plot_road(roads["bump"], title="Figure 3: 0.11 m raised road at "
                           f"{settings.speed:g} m/s"), out / "fig3_bump.png")
     labels = [LABELS.get(n, n) for n in names]
-    save_figure(plot_speed_sweep(settings.sweep_speeds_kmh,
-                                 {LABELS.get(n, n): sweep[n] for n in names},
-                                 title="Figure 8: RMS indicators on the class C road over speed"),
+    means, errors = sweep  # over the sweep's seeds (study_tables.sweep_means)
+    save_figure(plot_speed_sweep(settings.sweep_speeds_kmh, means, intervals=errors,
+                                 title="Figure 8: RMS indicators on the class C road over "
+                                       "speed (mean over seeds, 95 % interval)"),
                 out / "fig8_speed_sweep.png")
     for fig_no, signal, what in ((9, "body_accel [m/s^2]", "body vertical acceleration"),
                                  (10, "suspension_deflection [m]", "suspension deflection"),
@@ -566,7 +594,7 @@ def _write_metrics_json(out: Path, settings, table, sweep, runs, fast, unilatera
 
 
 def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral,
-                  context: dict) -> None:
+                  context: dict, tables: Any) -> None:
     c, b = table["iso-c"], table["bump"]
     lines = [
         "# Results: the paper's study reproduced with suspension_ocp",
@@ -585,6 +613,7 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral,
         "",
     ]
     lines += _findings(c, b, names, context)
+    lines += readme_findings(tables)
     lines += _sweep_findings(settings, sweep, names)
     for name, m in unilateral.items():
         lin = table["bump"][name]
@@ -613,7 +642,12 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral,
               "- `fig9*`, `fig10*`, `fig11*`: Figures 9-11 (a: class C road, b: bump).",
               "- `optimal_bound.md`, `optimal_bound_force.png`: the full-preview optimum and "
               "each design's distance from it.",
-              "- `metrics.json`: every metric, the settings and the run metadata."]
+              "- `metrics.json`: every metric, the settings and the run metadata.",
+              "- `monte_carlo.csv`: every Monte Carlo record (design, speed, seed); "
+              "`speed_sweep_ci.csv`: the sweep's means and reductions with intervals; "
+              "`bump_sensitivity.csv`: the bump over heights and speeds.",
+              "- `fairness.md`, `fairness_front.png`: force, power, the acceleration-force "
+              "front, the equal-force and paper-bounds comparisons."]
     (out / "README.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
