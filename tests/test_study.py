@@ -52,6 +52,28 @@ def test_study_files_are_complete_and_reproducible(study):
 
 
 @pytest.mark.slow
+def test_monte_carlo_files_hold_every_record_and_do_not_depend_on_jobs(study):
+    out, returned, _, _ = study
+    for name in ("monte_carlo.csv", "speed_sweep_ci.csv", "bump_sensitivity.csv",
+                 "fairness.md"):
+        assert (out / "a" / name).read_bytes() == (out / "b" / name).read_bytes(), name
+    assert (out / "a" / "fairness_front.png").stat().st_size > 10_000
+    mc = returned["monte_carlo"]
+    records = list(csv.DictReader(open(out / "a" / "monte_carlo.csv", encoding="utf-8")))
+    # fast mode: 3 seeds per Table 5 row, 2 per sweep row and speed
+    table_rows = {r["row"] for r in records if float(r["speed_kmh"]) == 36.0}
+    n_sweep = 3 * 4 * 2
+    assert len(records) == 3 * len(mc.summary) + n_sweep
+    assert {"passive", "lqr", "fpl", "lqr-paper", "fpl-paper"} <= table_rows
+    # each record's RMS accel is that record's: the passive ones differ across seeds
+    ps = [float(r["rms_body_accel"]) for r in records
+          if r["row"] == "passive" and float(r["speed_kmh"]) == 36.0]
+    assert len(set(ps)) == len(ps)
+    text = (out / "a" / "table5.md").read_text(encoding="utf-8")
+    assert "over 3 seeds (Monte Carlo)" in text and "stationary" in text
+
+
+@pytest.mark.slow
 def test_table5_csv_holds_the_metrics_json_numbers(study):
     _, returned, rows, meta = study
     for r in rows:

@@ -1,0 +1,166 @@
+"""Monte Carlo Table 5: intervals that cover, shrink as 1/sqrt(N), and pair seeds.
+
+References from outside the code under test: the known mean of seeded normal
+draws and the binomial spread of the coverage; the Student-t quantiles of
+scipy; the stationary variance of the passive quarter car from the continuous
+Lyapunov equation (scipy), which the time-domain records must scatter around;
+the orifice law ``q = k x sqrt(p_s - p_1)`` for the supply flow; and the H2
+optimality of the acceleration-only LQR (no state feedback lies below it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from suspension_ocp.exceptions import SimulationError
+from suspension_ocp.models.hydraulic.params import ActuatorParams
+from suspension_ocp.models.quarter_car import quarter_car
+from suspension_ocp.params import VehicleParams
+from suspension_ocp.road import iso8608_road
+from suspension_ocp.sim.simulate import simulate
+from suspension_ocp.studies.designs import build_design
+from suspension_ocp.studies.fairness import acceleration_force_front, weights_at_force
+from suspension_ocp.studies.monte_carlo import (
+    MonteCarloSettings,
+    hydraulic_power,
+    record_indicators,
+    register_row,
+    summarise,
+    t_interval,
+)
+from suspension_ocp.synthesis.covariance import closed_loop_rms, sampled_closed_loop_rms
+from suspension_ocp.synthesis.lqr import paper_lqr
+
+
+def test_t_interval_covers_the_true_mean_95_percent_of_the_time():
+    rng = np.random.default_rng(7)
+    reps, n, mu = 2000, 10, 3.0
+    hits = sum(t_interval(rng.normal(mu, 2.0, n)).covers(mu) for _ in range(reps))
+    # binomial spread of the coverage over 2000 repetitions: sd 0.0049; 3 sd either side
+    assert abs(hits / reps - 0.95) < 3 * math.sqrt(0.95 * 0.05 / reps)
+
+
+def test_t_interval_half_width_is_t_quantile_times_standard_error():
+    x = np.array([1.0, 2.0, 4.0, 7.0])
+    iv = t_interval(x, confidence=0.9)
+    assert iv.half_width == pytest.approx(stats.t.ppf(0.95, 3) * np.std(x, ddof=1) / 2.0)
+    assert iv.mean == pytest.approx(3.5)
+
+
+def test_half_width_shrinks_as_one_over_sqrt_n():
+    rng = np.random.default_rng(11)
+    mean_hw = {n: np.mean([t_interval(rng.normal(0.0, 1.0, n)).half_width
+                           for _ in range(400)]) for n in (25, 100)}
+    # E[hw] = t_{n-1} c4(n) sigma / sqrt(n); c4 is within 1 % of 1 at n >= 25
+    law = 0.5 * stats.t.ppf(0.975, 99) / stats.t.ppf(0.975, 24)
+    assert mean_hw[100] / mean_hw[25] == pytest.approx(law, rel=0.04)
+
+
+def test_bad_samples_and_settings_are_refused():
+    with pytest.raises(SimulationError, match="samples"):
+        t_interval([])
+    with pytest.raises(SimulationError, match="confidence"):
+        t_interval([1.0, 2.0], confidence=1.5)
+    with pytest.raises(SimulationError, match="n_seeds"):
+        MonteCarloSettings(n_seeds=1)
+    with pytest.raises(SimulationError, match="first_seed"):
+        MonteCarloSettings(first_seed=-1)
+    with pytest.raises(SimulationError, match="new row name"):
+        register_row("lqr", "LQR again", lambda *a: None)
+
+
+@pytest.mark.slow
+def test_passive_records_scatter_around_the_lyapunov_variance():
+    """The linear case: the interval of the records' mean square covers c P c^T.
+
+    64 records of 30 s (about 20 s of simulation): the mean square of a 28 s
+    record scatters by about 30 % (the body and wheel modes are narrow-band),
+    so fewer records give an interval too wide to test anything.
+    """
+    vehicle = VehicleParams.paper()
+    design = build_design("passive")
+    sys = quarter_car(vehicle).linearize()
+    exact = closed_loop_rms(sys, np.zeros((1, sys.n_states)), roughness="C", speed=10.0)
+    ms: dict[str, list[float]] = {"body_accel": [], "suspension_deflection": []}
+    for seed in range(64):
+        # a 1 ms road step: the held road velocity is then white to well above the wheel hop
+        road = iso8608_road("C", speed=10.0, duration=30.0, dt=1e-3, seed=100 + seed)
+        res = simulate(design.plant, design.controller, road, dt=design.dt)
+        ind = record_indicators(res, discard=2.0)  # the start at rest left out
+        for k in ms:
+            ms[k].append(ind[f"rms_{k}"] ** 2)
+    for k, values in ms.items():
+        iv = t_interval(values)
+        assert iv.covers(exact[k] ** 2), (k, iv, exact[k] ** 2)
+        assert iv.half_width < 0.10 * exact[k] ** 2  # narrow enough to mean something
+
+
+def test_decline_ratios_pair_each_seed_with_its_passive_record():
+    rng = np.random.default_rng(3)
+    records = []
+    for seed in range(6):
+        base = {"rms_body_accel": rng.uniform(1, 5), "rms_suspension_deflection": 0.004,
+                "rms_dynamic_tire_load": 2e4, "peak_body_accel": 10.0,
+                "peak_suspension_deflection": 0.01, "peak_dynamic_tire_load": 5e4,
+                "rms_weighted_body_accel": 1.0, "vdv_body_accel": 2.0,
+                "rms_actuator_force": 0.0, "peak_actuator_force": 0.0, "hydraulic_power": 0.0}
+        records.append({"row": "passive", "speed_kmh": 36.0, "seed": seed, **base})
+        half = {k: (0.5 * v if k.startswith(("rms_body", "peak_body")) else v)
+                for k, v in base.items()}
+        records.append({"row": "lqr", "speed_kmh": 36.0, "seed": seed, **half})
+    iv = summarise(records)[36.0]["lqr"]["decline_rms_body_accel_pct"]
+    # every seed halves its own passive value: 50 % with no spread, though the
+    # passive values themselves scatter widely
+    assert iv.mean == pytest.approx(50.0) and iv.half_width == pytest.approx(0.0, abs=1e-9)
+
+
+class _Record:
+    """A stand-in result with the three recorded signals the power needs."""
+
+    def __init__(self, x: float, p1: float, p2: float, n: int = 5):
+        self._s = {"spool_position": np.full(n, x), "chamber_pressure_1": np.full(n, p1),
+                   "chamber_pressure_2": np.full(n, p2)}
+
+    def signal(self, name: str) -> np.ndarray:
+        return self._s[name]
+
+
+def test_hydraulic_power_is_supply_pressure_times_the_orifice_flow():
+    a = ActuatorParams.paper()
+    x = 10 * a.spool_underlap  # well open: the underlap blend is exact there
+    p1 = 0.4 * a.supply_pressure  # drop far beyond the laminar transition
+    want = a.supply_pressure * a.valve_flow_constant * x * math.sqrt(a.supply_pressure - p1)
+    assert hydraulic_power(_Record(x, p1, 0.0), a) == pytest.approx(want, rel=1e-9)
+    # retracting: the supply feeds chamber 2 through the other land
+    p2 = 0.7 * a.supply_pressure
+    want2 = a.supply_pressure * a.valve_flow_constant * x * math.sqrt(a.supply_pressure - p2)
+    assert hydraulic_power(_Record(-x, 0.0, p2), a) == pytest.approx(want2, rel=1e-9)
+
+
+def test_weights_at_force_finds_the_closed_form_scale():
+    base = {"q1": 1.0, "q2": 0.0, "q3": 4.0, "q4": 0.0, "r": 1.0}
+    got = weights_at_force(base, 30.0, lambda w: 10.0 * math.sqrt(w["q3"]))
+    assert got["q3"] == pytest.approx(9.0, rel=1e-3)
+    assert {k: v for k, v in got.items() if k != "q3"} == {
+        k: v for k, v in base.items() if k != "q3"}
+    with pytest.raises(SimulationError, match="not reached"):
+        weights_at_force(base, 1e9, lambda w: 10.0 * math.sqrt(w["q3"]), span=10.0)
+    with pytest.raises(SimulationError, match="weight must name"):
+        weights_at_force(base, 30.0, lambda w: 1.0, weight="q2")
+
+
+def test_no_state_feedback_lies_below_the_acceleration_force_front():
+    front = acceleration_force_front(road_class="C", speed=10.0)
+    sys = quarter_car(VehicleParams.paper()).linearize()
+    for q1, q2, q3, q4, r in ((1e4, 1e3, 0.1, 0.1, 1e-10), (10 ** 3.5, 0.0, 7e-4, 7e-4, 1e-9),
+                              (1e5, 0.0, 1.0, 0.0, 1e-9)):
+        K = paper_lqr(sys, q1=q1, q2=q2, q3=q3, q4=q4, r=r).K
+        rms = sampled_closed_loop_rms(sys, K, period=1e-3, roughness="C", speed=10.0)
+        best = np.exp(np.interp(np.log(rms["actuator_force"]),
+                                np.log(front["actuator_force"]), np.log(front["body_accel"])))
+        # 1 %: the front is the continuous optimum held over 1 ms, and interpolated
+        assert rms["body_accel"] >= 0.99 * best, (q1, q2, q3, q4, r)
