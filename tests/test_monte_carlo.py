@@ -164,3 +164,19 @@ def test_no_state_feedback_lies_below_the_acceleration_force_front():
                                 np.log(front["actuator_force"]), np.log(front["body_accel"])))
         # 1 %: the front is the continuous optimum held over 1 ms, and interpolated
         assert rms["body_accel"] >= 0.99 * best, (q1, q2, q3, q4, r)
+
+
+def test_an_lqr_sits_on_the_h2_front_of_its_own_rms_values():
+    """LQR weights on (deflection, tire deflection, accel) give a Pareto-optimal point of the
+    continuous problem: no state feedback has less acceleration at its other RMS values."""
+    from suspension_ocp.studies.fairness import h2_least_accel
+
+    sys = quarter_car(VehicleParams.paper()).linearize()
+    K = paper_lqr(sys, q1=10 ** 3.5, q2=0.0, q3=7e-4, q4=7e-4, r=1e-9).K
+    own = closed_loop_rms(sys, K, roughness="C", speed=10.0)
+    st = {f"rms_{k}": v for k, v in own.items()}
+    loose = {**st, "rms_suspension_deflection": 1.05 * st["rms_suspension_deflection"]}
+    best = h2_least_accel(st, road_class="C", speed=10.0)
+    assert best is None or best == pytest.approx(own["body_accel"], rel=5e-3)
+    # 5 % more deflection allowed: strictly less acceleration becomes possible
+    assert h2_least_accel(loose, road_class="C", speed=10.0) < 0.995 * own["body_accel"]

@@ -33,13 +33,14 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 from scipy import optimize
 
-from ..exceptions import SimulationError
+from ..exceptions import InfeasibleDesignError, SimulationError
 from ..models.quarter_car import quarter_car
 from ..params import VehicleParams
 from ..synthesis.covariance import sampled_closed_loop_rms
+from ..synthesis.h2 import RMSBounds, h2_state_feedback
 from ..synthesis.lqr import paper_lqr
 
-__all__ = ["acceleration_force_front", "weights_at_force"]
+__all__ = ["acceleration_force_front", "weights_at_force", "h2_least_accel"]
 
 
 def acceleration_force_front(vehicle: VehicleParams | None = None, *, road_class: str = "C",
@@ -148,3 +149,43 @@ def weights_at_force(weights: Mapping[str, float], target: float,
             "weight")
     root = optimize.brentq(gap, lo, hi, rtol=1e-6, xtol=rtol / math.log(10) / 10)
     return scaled(root)
+
+
+def h2_least_accel(stationary: Mapping[str, float], *, vehicle: VehicleParams | None = None,
+                   road_class: str = "C", speed: float = 10.0) -> float | None:
+    """Least RMS body acceleration of any state feedback at a design's other RMS values.
+
+    The H2 LMI (:func:`~suspension_ocp.synthesis.h2.h2_state_feedback`) on
+    the continuous ideal-force quarter car with the design's stationary RMS
+    deflection, tire load and force as bounds: how far the design is from the
+    (acceleration, deflection, tire load, force) Pareto front.
+
+    Parameters
+    ----------
+    stationary : mapping
+        ``{"rms_suspension_deflection", "rms_dynamic_tire_load",
+        "rms_actuator_force"}`` of the design (SI).
+    vehicle : VehicleParams, optional
+        Default the paper's.
+    road_class : str
+        ISO 8608 class.
+    speed : float
+        Vehicle speed (m/s).
+
+    Returns
+    -------
+    float or None
+        The least RMS acceleration (m/s^2); None when no continuous state
+        feedback meets the three bounds at once (the design sits on the front's
+        edge, or past the continuous front by its sampling).
+    """
+    vehicle = VehicleParams.paper() if vehicle is None else vehicle
+    sys = quarter_car(vehicle).linearize()
+    bounds = RMSBounds(suspension_deflection=stationary["rms_suspension_deflection"],
+                       dynamic_tire_load=stationary["rms_dynamic_tire_load"],
+                       actuator_force=stationary["rms_actuator_force"])
+    try:
+        return float(h2_state_feedback(sys, roughness=road_class, speed=speed,
+                                       bounds=bounds).rms["body_accel"])
+    except InfeasibleDesignError:
+        return None

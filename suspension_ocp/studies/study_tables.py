@@ -34,7 +34,7 @@ from ..metrics import decline_ratio
 from ..plotting import save_figure
 from ..road import bump_road
 from ..sim.simulate import simulate
-from .fairness import acceleration_force_front
+from .fairness import acceleration_force_front, h2_least_accel
 from .monte_carlo import (
     ROW_LABELS,
     TABLE_INDICATORS,
@@ -90,6 +90,9 @@ class StudyTables:
         :func:`~suspension_ocp.studies.fairness.acceleration_force_front`.
     speed_kmh : float
         The study's speed (km/h).
+    h2 : dict
+        ``{row: least RMS accel (m/s^2) or None}``
+        (:func:`~suspension_ocp.studies.fairness.h2_least_accel`).
     """
 
     settings: MonteCarloSettings
@@ -100,6 +103,7 @@ class StudyTables:
     bump: list[dict[str, Any]]
     front: dict[str, np.ndarray]
     speed_kmh: float
+    h2: dict[str, float | None] = dataclasses.field(default_factory=dict)
 
 
 def table_rows(controllers: Sequence[str]) -> list[str]:
@@ -214,7 +218,10 @@ def run_study_tables(settings: Any, mc: MonteCarloSettings, *, controllers: Sequ
     vehicle = spec.vehicle if spec is not None else source.get("vehicle")
     front = acceleration_force_front(vehicle, road_class=settings.road_class,
                                      speed=settings.speed)
-    return StudyTables(mc, records, summary, stationary, sweep_records, bump, front, speed_kmh)
+    h2 = {r: h2_least_accel(stationary[r], vehicle=vehicle, road_class=settings.road_class,
+                            speed=settings.speed) for r in rows if r != "passive"}
+    return StudyTables(mc, records, summary, stationary, sweep_records, bump, front, speed_kmh,
+                       h2)
 
 
 # ------------------------------------------------------------------- writers
@@ -360,6 +367,20 @@ def _fairness_markdown(tables: StudyTables) -> list[str]:
         best = float(np.exp(np.interp(np.log(force), np.log(f), np.log(a))))
         lines.append(f"| {ROW_LABELS.get(row, row)} | {st[row]['rms_body_accel']:.4g} | "
                      f"{best:.4g} | {100 * (st[row]['rms_body_accel'] / best - 1):.1f} % |")
+    lines += ["", "## Against the full Pareto front", "",
+              "The least RMS acceleration of any state feedback of the continuous ideal-force "
+              "car that keeps the design's stationary deflection, tire load and force (H2 "
+              "LMI): a design on the (acceleration, deflection, tire load, force) front has "
+              "none below it. `none` means no state feedback meets the three at once: the "
+              "design is on the front's edge (or past the continuous front by its 1 ms "
+              "sampling).", "",
+              "| control | stationary accel m/s^2 | least accel at its other values m/s^2 | "
+              "gap |", "|---|---|---|---|"]
+    for row, best in tables.h2.items():
+        acc = st[row]["rms_body_accel"]
+        lines.append(f"| {ROW_LABELS.get(row, row)} | {acc:.4g} | "
+                     + ("none | on the front |" if best is None else
+                        f"{best:.4g} | {100 * (acc / best - 1):+.1f} % |"))
     return lines + [""]
 
 
