@@ -180,3 +180,21 @@ def test_an_lqr_sits_on_the_h2_front_of_its_own_rms_values():
     assert best is None or best == pytest.approx(own["body_accel"], rel=5e-3)
     # 5 % more deflection allowed: strictly less acceleration becomes possible
     assert h2_least_accel(loose, road_class="C", speed=10.0) < 0.995 * own["body_accel"]
+
+
+def test_a_registered_row_joins_the_study_tables():
+    from suspension_ocp.studies.monte_carlo import ROW_LABELS, STUDY_ROWS, build_row
+    from suspension_ocp.studies.study_tables import table_rows
+
+    def half_damped(ideal_force, speed, road_class, source):
+        return build_design("passive")
+
+    register_row("test-extra", "extra", half_damped)
+    try:
+        rows = table_rows(("passive", "lqr"))
+        assert rows[-1] == "test-extra" and "fpl" not in rows and "lqr-at-fpl-force" not in rows
+        assert build_row("test-extra").name == "passive"
+        with pytest.raises(SimulationError, match="unknown study row"):
+            build_row("no-such-row")
+    finally:
+        del STUDY_ROWS["test-extra"], ROW_LABELS["test-extra"]

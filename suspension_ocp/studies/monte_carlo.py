@@ -26,8 +26,14 @@ Rows and the tuned-FPL hook
 road_class, source) -> Design``. The built-in rows are the study's designs,
 the paper-bounds LQR (:data:`PAPER_BOUNDS_WEIGHTS`) and the FPL built on it.
 A new row (e.g. ``"fpl-tuned"``, the FPL of a tuner) is added with
-:func:`register_row`; it then runs in the Monte Carlo, the stationary column
-and the fairness table like any other, when the study's ``rows`` name it.
+:func:`register_row`; the study (:func:`~suspension_ocp.studies.study_tables.table_rows`)
+then runs it in the Monte Carlo, the stationary column, the fairness table and
+the H2 distance like any other. For a tuner returning a design::
+
+    def tuned_fpl_row(ideal_force, speed, road_class, source):
+        return tune_fpl(...).design   # a Design built for ideal_force
+
+    register_row("fpl-tuned", "FPL (tuned)", tuned_fpl_row)
 """
 
 from __future__ import annotations

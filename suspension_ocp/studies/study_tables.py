@@ -37,6 +37,7 @@ from ..sim.simulate import simulate
 from .fairness import acceleration_force_front, h2_least_accel
 from .monte_carlo import (
     ROW_LABELS,
+    STUDY_ROWS,
     TABLE_INDICATORS,
     MonteCarloSettings,
     build_row,
@@ -118,13 +119,17 @@ def table_rows(controllers: Sequence[str]) -> list[str]:
     -------
     list of str
         Rows of :data:`TABLE_ROWS` whose base designs are all in ``controllers``
-        (the equal-force rows need both the LQR and the FPL).
+        (the equal-force rows need both the LQR and the FPL), then every row
+        added by :func:`~suspension_ocp.studies.monte_carlo.register_row` (the
+        hook for a tuned FPL: registered before the study runs, it gets its
+        Table 5 row, stationary value, fairness line and H2 distance).
     """
     have = set(controllers)
     need = {"passive": {"passive"}, "lqr": {"lqr"}, "fpl": {"fpl"}, "lqr-paper": {"lqr"},
             "fpl-paper": {"fpl"}, "lqr-at-fpl-force": {"lqr", "fpl"},
             "fpl-at-lqr-force": {"lqr", "fpl"}}
-    return [r for r in TABLE_ROWS if need[r] <= have]
+    return [r for r in TABLE_ROWS if need[r] <= have] + [
+        r for r in STUDY_ROWS if r not in TABLE_ROWS]
 
 
 def study_table_steps(settings: Any, mc: MonteCarloSettings, controllers: Sequence[str]
