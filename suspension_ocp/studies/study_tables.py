@@ -541,8 +541,18 @@ def readme_findings(tables: StudyTables) -> list[str]:
                         f"{ln['decline_rms_body_accel_pct_half_width']:.1f} %" for ln in mine)
         ab = ", ".join(f"{ln['reduction_rms_body_accel']:.2f} +/- "
                        f"{ln['reduction_rms_body_accel_half_width']:.2f}" for ln in mine)
+        rels = [ln["decline_rms_body_accel_pct"] for ln in mine]
+        hws = [ln["decline_rms_body_accel_pct_half_width"] for ln in mine]
+        abss = [ln["reduction_rms_body_accel"] for ln in mine]
+        flat = max(rels) - min(rels) <= 2 * max(hws)
+        grows = all(b > a for a, b in zip(abss, abss[1:]))
         lines.append(f"- Speed sweep, {label} ({mc.sweep_seeds} seeds per speed): relative "
                      f"acceleration reduction {rel}; absolute (PS minus {label}, m/s^2) {ab}. "
-                     "Relative reductions stay flat with speed; absolute ones grow with it, "
-                     "which is what the paper's sentence on speed can mean.")
+                     "The relative reductions "
+                     + ("stay within their intervals of each other" if flat else
+                        "change with speed beyond their intervals")
+                     + "; the absolute ones " + ("grow with speed" if grows else
+                                                 "do not grow steadily with speed")
+                     + (", which is what the paper's sentence on speed can mean."
+                        if flat and grows else "."))
     return lines
