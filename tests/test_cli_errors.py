@@ -100,6 +100,9 @@ CASES = [
     # --- numbers out of range
     ("out of range", "simulate --speed 0", "--speed"),
     ("out of range", "reproduce --seeds 1", "--seeds"),
+    ("out of range", "reproduce --road-dt 0", "--road-dt"),
+    ("out of range", "reproduce --road-dt 0.5", "--road-dt"),
+    ("unknown name", "reproduce --road-method white", "--road-method"),
     ("out of range", "reproduce --sweep-seeds 0", "--sweep-seeds"),
     ("out of range", "simulate --speed -3", "--speed"),
     ("out of range", "simulate --duration -1", "--duration"),

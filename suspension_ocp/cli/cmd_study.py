@@ -14,6 +14,7 @@ from .common import (
     count,
     design_spec,
     make_road,
+    real,
     road_for,
     vehicle,
     vehicle_label,
@@ -52,8 +53,25 @@ def register(sub: Any) -> None:
     rep.add_argument("--sweep-seeds", type=_records, default=None, metavar="N",
                      help="road seeds per speed of the speed sweep with intervals (>= 2; "
                           "default 16, or 2 with --fast)")
+    rep.add_argument("--road-method", choices=("filtered-noise", "spectral"),
+                     default="filtered-noise",
+                     help="random road: the paper's (9) (white road velocity) or the ISO 8608 "
+                          "spectrum in the paper's band (converges in the road step; "
+                          "docs/convergence.md)")
+    rep.add_argument("--road-dt", type=_road_step, default=0.01, metavar="S",
+                     help="step of the random road (s); 0.005 with --road-method spectral "
+                          "moves no figure by more than 0.3 %%")
     add_vehicle(rep)
     rep.set_defaults(func=run_reproduce)
+
+
+def _road_step(text: str) -> float:
+    """argparse type: a road step in seconds, > 0 and at most 0.05 s."""
+    value = real("s", minimum=0.0)(text)
+    if value > 0.05:
+        raise argparse.ArgumentTypeError(f"must be at most 0.05 s (the road must resolve the "
+                                         f"wheel hop); got {text!r}")
+    return value
 
 
 def _records(text: str) -> int:
@@ -119,13 +137,14 @@ def run_reproduce(args: argparse.Namespace) -> int:
         Exit status.
     """
     from ..studies.monte_carlo import MonteCarloSettings
-    from ..studies.paper import STUDY_WRITER, run_paper_study
+    from ..studies.paper import STUDY_WRITER, StudySettings, run_paper_study
 
     out = check_output_dir("--out", args.out, command=STUDY_WRITER)
     base = MonteCarloSettings(n_seeds=3, sweep_seeds=2) if args.fast else MonteCarloSettings()
     mc = MonteCarloSettings(
         n_seeds=base.n_seeds if args.seeds is None else args.seeds,
         sweep_seeds=base.sweep_seeds if args.sweep_seeds is None else args.sweep_seeds)
-    run_paper_study(out, fast=args.fast, progress=True, jobs=args.jobs, monte_carlo=mc,
-                    **_source(args))
+    settings = StudySettings(road_method=args.road_method, road_dt=args.road_dt)
+    run_paper_study(out, settings=settings, fast=args.fast, progress=True, jobs=args.jobs,
+                    monte_carlo=mc, **_source(args))
     return 0

@@ -184,10 +184,11 @@ class MonteCarloSettings:
     Attributes
     ----------
     n_seeds : int
-        Records per row (>= 2). Per-seed decline ratios scatter by about 7
-        percentage points (standard deviation, 10 s class C records), so about
-        50 seeds bring a 95 % interval within +/-2 points; the default 64
-        leaves a margin (the table says whether every interval met it).
+        Records per row (>= 2). Per-seed decline ratios of 10 s class C
+        records scatter by 5 to 10 percentage points (standard deviation; the
+        deflection's most), so 64 seeds left four of the study's 18 intervals
+        between +/-2.0 and +/-2.6 points; the default 128 brings the widest to
+        about +/-1.8 (the table says whether every interval met the target).
     first_seed : int
         Seeds ``first_seed .. first_seed + n_seeds - 1``; Table 5's single
         record (seed 2024) is not among the defaults, so the two are independent.
@@ -200,7 +201,7 @@ class MonteCarloSettings:
         Records per row and speed of the speed sweep (>= 2).
     """
 
-    n_seeds: int = 64
+    n_seeds: int = 128
     first_seed: int = 0
     confidence: float = 0.95
     target_half_width: float = 2.0
@@ -417,7 +418,8 @@ def _chunk_task(row: str, speed: float, seeds: Sequence[int], settings: Any,
     rows = []
     for seed in seeds:
         road = iso8608_road(settings.road_class, speed=speed, duration=settings.duration,
-                            dt=settings.road_dt, seed=int(seed))
+                            dt=settings.road_dt, seed=int(seed),
+                            method=getattr(settings, "road_method", "filtered-noise"))
         res = simulate(design.plant, design.controller, road, dt=design.dt)
         rows.append({"row": row, "speed_kmh": round(speed * 3.6, 6), "seed": int(seed),
                      **record_indicators(res, actuator)})

@@ -90,6 +90,11 @@ class StudySettings:
         Step of the random road (s): the paper's 0.01 s. The simulator
         interpolates it linearly, so the tire-damping term ``c_t dz_r`` does
         not depend on the integration step.
+    road_method : str
+        ``"filtered-noise"``: the paper's (9), white road velocity (its tire
+        load depends on ``road_dt``, ``docs/convergence.md``); ``"spectral"``:
+        the ISO 8608 spectrum inside the paper's band 0.011-2.83 1/m, whose
+        figures converge in the road step (within 0.3 % at 5 ms).
     bump_onset : float
         Time the wheel meets the bump (s): the paper's text places it after 1 s.
     sweep_speeds_kmh : tuple of float
@@ -103,6 +108,7 @@ class StudySettings:
     road_class: str = "C"
     seed: int = 2024
     road_dt: float = 0.01
+    road_method: str = "filtered-noise"
     bump_onset: float = 1.0
     sweep_speeds_kmh: tuple[float, ...] = (5.0, 15.0, 25.0, 35.0)
     controllers: tuple[str, ...] = ("passive", "lqr", "fpl")
@@ -246,7 +252,7 @@ def _study_road(road_name: str, speed: float, settings: StudySettings, dt: float
         return bump_road(speed=speed, onset=settings.bump_onset, duration=settings.duration,
                          dt=dt)
     return iso8608_road(settings.road_class, speed=speed, duration=settings.duration,
-                        dt=settings.road_dt, seed=settings.seed)
+                        dt=settings.road_dt, seed=settings.seed, method=settings.road_method)
 
 
 def _study_task(task: tuple[Any, ...], settings: StudySettings, names: tuple[str, ...],

@@ -342,10 +342,10 @@ def _fairness_markdown(tables: StudyTables) -> list[str]:
             f" | {c['rms_dynamic_tire_load'].mean / 1e3:.4g} |")
     lines += ["", "Hydraulic power: supply pressure times the valve's flow from the supply "
                   "port (a pressure-compensated pump), mean over the record.", ""]
-    pairs = [("fpl", "lqr", "at their own forces"),
-             ("fpl", "lqr-at-fpl-force", "at the FPL's force (LQR retuned)"),
-             ("fpl-at-lqr-force", "lqr", "at the LQR's force (FPL retuned)"),
-             ("fpl-paper", "lqr-paper", "on the paper-bounds LQR")]
+    pairs = [("fpl", "lqr", "(each at its own force)"),
+             ("fpl", "lqr-at-fpl-force", "(equal force: the LQR retuned)"),
+             ("fpl-at-lqr-force", "lqr", "(equal force: the FPL retuned)"),
+             ("fpl-paper", "lqr-paper", "(the paper-bounds baseline)")]
     lines += ["## Orderings", "",
               "The retuned rows scale the LQR's acceleration weight q3 until the stationary "
               "force RMS of the ideal-force loop equals the other design's.", ""]
@@ -509,8 +509,9 @@ def readme_findings(tables: StudyTables) -> list[str]:
         lines.append(f"- At equal force (the LQR's acceleration weight raised until its "
                      "stationary force RMS is the FPL's) the FPL is lower in "
                      f"{', '.join(lower) or 'none'} and not lower in "
-                     f"{', '.join(not_lower) or 'none'}: the paper's ordering against a strong "
-                     "LQR comes from the FPL's larger force, not from its structure.")
+                     f"{', '.join(not_lower) or 'none'}"
+                     + (": what the FPL gains over the study's LQR comes with its larger "
+                        "force." if not_lower else "."))
     at = {r["row"]: r for r in tables.bump
           if r["height_m"] == 0.11 and abs(r["speed_kmh"] - tables.speed_kmh) < 1e-6}
     if "passive" in at:
