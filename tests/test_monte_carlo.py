@@ -198,3 +198,21 @@ def test_a_registered_row_joins_the_study_tables():
             build_row("no-such-row")
     finally:
         del STUDY_ROWS["test-extra"], ROW_LABELS["test-extra"]
+
+
+def test_speed_sweep_figure_draws_the_intervals_it_is_given():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from suspension_ocp.plotting import plot_speed_sweep
+
+    means = {"PS": {"rms_body_accel": [2.0, 3.0]}, "LQR": {"rms_body_accel": [1.0, 1.5]}}
+    errs = {"PS": {"rms_body_accel": [0.2, 0.4]}}
+    fig = plot_speed_sweep([10.0, 20.0], means, intervals=errs,
+                           metrics=(("rms_body_accel", "accel"),))
+    ax = fig.axes[0]
+    bars = [c for c in ax.containers if c.__class__.__name__ == "BarContainer"]
+    assert bars[0].errorbar is not None and bars[1].errorbar is None
+    segments = bars[0].errorbar.lines[2][0].get_segments()
+    spans = sorted((seg[0][1], seg[1][1]) for seg in segments)
+    assert np.allclose(spans, [(1.8, 2.2), (2.6, 3.4)])
