@@ -219,7 +219,8 @@ def test_a_batch_names_the_road_that_is_not_physical():
     design = so.build_design("passive")
     roads = [so.bump_road(height=h, speed=10.0, duration=2.0, dt=design.dt)
              for h in (0.11, 1.0)]
-    with pytest.raises(DivergenceError, match=r"^roads\[1\] \(bump\): the run is not physical") as err:
+    with pytest.raises(DivergenceError,
+                       match=r"^roads\[1\] \(bump\): the run is not physical") as err:
         simulate_batch(design.plant, design.controller, roads, dt=design.dt)
     # the same finding as simulate on that road alone
     with pytest.raises(DivergenceError) as alone:

@@ -24,8 +24,10 @@ Rows and the tuned-FPL hook
 ---------------------------
 :data:`STUDY_ROWS` maps a row name to a builder ``(ideal_force, speed,
 road_class, source) -> Design``. The built-in rows are the study's designs,
-the paper-bounds LQR (:data:`PAPER_BOUNDS_WEIGHTS`) and the FPL built on it.
-A new row (e.g. ``"fpl-tuned"``, the FPL of a tuner) is added with
+the paper-bounds LQR (:data:`PAPER_BOUNDS_WEIGHTS`), the FPL built on it, and
+the FPL tuned by gradients at the rule FPL's force (``"fpl-tuned"``,
+:func:`~suspension_ocp.studies.fpl_tuning.tune_fpl`).
+A new row (e.g. ``"my-fpl"``, the FPL of your own tuner) is added with
 :func:`register_row`; the study (:func:`~suspension_ocp.studies.study_tables.table_rows`)
 then runs it in the Monte Carlo, the stationary column, the fairness table and
 the H2 distance like any other. For a tuner returning a design::
@@ -33,7 +35,7 @@ the H2 distance like any other. For a tuner returning a design::
     def tuned_fpl_row(ideal_force, speed, road_class, source):
         return tune_fpl(...).design   # a Design built for ideal_force
 
-    register_row("fpl-tuned", "FPL (tuned)", tuned_fpl_row)
+    register_row("my-fpl", "FPL (my tuner)", tuned_fpl_row)
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ from ..road import iso8608_road
 from ..sim.simulate import simulate
 from ..synthesis.covariance import closed_loop_rms, controller_rms
 from .designs import Design, build_design
+from .fpl_tuning import tune_fpl
 
 __all__ = ["Interval", "t_interval", "MonteCarloSettings", "PAPER_BOUNDS_WEIGHTS",
            "STUDY_ROWS", "ROW_LABELS", "register_row", "build_row", "record_indicators",
@@ -255,12 +258,27 @@ def _design_row(name: str, weights: Mapping[str, float] | None = None) -> RowBui
     return build
 
 
+def _tuned_fpl_row(ideal_force: bool, speed: float, road_class: str,
+                   source: Mapping[str, Any]) -> Design:
+    """The FPL tuned by gradients (:func:`~suspension_ocp.studies.fpl_tuning.tune_fpl`).
+
+    Same vehicle, actuator, design road and force budget (the rule FPL's RMS
+    force) as the ``"fpl"`` row, so the two compare at equal force.
+    """
+    spec = source.get("design")
+    vehicle = spec.vehicle if spec is not None else source.get("vehicle")
+    actuator = spec.actuator if spec is not None else source.get("actuator")
+    return tune_fpl(vehicle, actuator=actuator, road_class=road_class, speed=speed,
+                    ideal_force=ideal_force)
+
+
 STUDY_ROWS: dict[str, RowBuilder] = {
     "passive": _design_row("passive"),
     "lqr": _design_row("lqr"),
     "fpl": _design_row("fpl"),
     "lqr-paper": _design_row("lqr", PAPER_BOUNDS_WEIGHTS),
     "fpl-paper": _design_row("fpl", PAPER_BOUNDS_WEIGHTS),
+    "fpl-tuned": _tuned_fpl_row,
 }
 """Row name -> builder ``(ideal_force, speed, road_class, source) -> Design``;
 ``source`` holds the study's ``vehicle``, ``actuator`` and ``design`` (a design
@@ -269,6 +287,7 @@ file's contents). Extend it with :func:`register_row`."""
 ROW_LABELS: dict[str, str] = {
     "passive": "PS", "lqr": "LQR", "fpl": "FPL", "lqg": "LQG",
     "lqr-paper": "LQR (paper bounds)", "fpl-paper": "FPL (on paper-bounds LQR)",
+    "fpl-tuned": "FPL (tuned by gradients)",
 }
 """Display names of the rows."""
 
@@ -282,7 +301,7 @@ def register_row(name: str, label: str, builder: RowBuilder) -> None:
     Parameters
     ----------
     name : str
-        Row name (``"fpl-tuned"``); a name already there is refused.
+        Row name (``"my-fpl"``); a name already there is refused.
     label : str
         Display name in tables and figures.
     builder : callable

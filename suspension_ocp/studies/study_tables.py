@@ -57,8 +57,8 @@ __all__ = ["TABLE_ROWS", "BUMP_HEIGHTS", "BUMP_SPEEDS_KMH", "StudyTables",
 MC_CHUNK = 16
 """Seeds per Monte Carlo task (each task builds its design once)."""
 
-TABLE_ROWS = ("passive", "lqr", "fpl", "lqr-paper", "fpl-paper", "lqr-at-fpl-force",
-              "fpl-at-lqr-force")
+TABLE_ROWS = ("passive", "lqr", "fpl", "fpl-tuned", "lqr-paper", "fpl-paper",
+              "lqr-at-fpl-force", "fpl-at-lqr-force")
 """Rows of the Monte Carlo Table 5, in order (those whose designs the study runs)."""
 
 BUMP_HEIGHTS = (0.05, 0.08, 0.11, 0.15)
@@ -67,7 +67,7 @@ BUMP_HEIGHTS = (0.05, 0.08, 0.11, 0.15)
 BUMP_SPEEDS_KMH = (18.0, 36.0, 54.0)
 """Speeds the 0.11 m bump is met at in the sensitivity table (km/h)."""
 
-_BUMP_ROWS = ("passive", "lqr", "fpl", "lqr-paper", "fpl-paper")
+_BUMP_ROWS = ("passive", "lqr", "fpl", "fpl-tuned", "lqr-paper", "fpl-paper")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,7 +125,8 @@ def table_rows(controllers: Sequence[str]) -> list[str]:
         Table 5 row, stationary value, fairness line and H2 distance).
     """
     have = set(controllers)
-    need = {"passive": {"passive"}, "lqr": {"lqr"}, "fpl": {"fpl"}, "lqr-paper": {"lqr"},
+    need = {"passive": {"passive"}, "lqr": {"lqr"}, "fpl": {"fpl"}, "fpl-tuned": {"fpl"},
+            "lqr-paper": {"lqr"},
             "fpl-paper": {"fpl"}, "lqr-at-fpl-force": {"lqr", "fpl"},
             "fpl-at-lqr-force": {"lqr", "fpl"}}
     return [r for r in TABLE_ROWS if need[r] <= have] + [
@@ -345,7 +346,9 @@ def _fairness_markdown(tables: StudyTables) -> list[str]:
     pairs = [("fpl", "lqr", "(each at its own force)"),
              ("fpl", "lqr-at-fpl-force", "(equal force: the LQR retuned)"),
              ("fpl-at-lqr-force", "lqr", "(equal force: the FPL retuned)"),
-             ("fpl-paper", "lqr-paper", "(the paper-bounds baseline)")]
+             ("fpl-paper", "lqr-paper", "(the paper-bounds baseline)"),
+             ("fpl-tuned", "fpl", "(equal force: the FPL tuned by gradients)"),
+             ("fpl-tuned", "lqr-at-fpl-force", "(equal force)")]
     lines += ["## Orderings", "",
               "The retuned rows scale the LQR's acceleration weight q3 until the stationary "
               "force RMS of the ideal-force loop equals the other design's.", ""]
