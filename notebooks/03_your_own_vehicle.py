@@ -46,7 +46,7 @@ import suspension_ocp as so
 from suspension_ocp.plotting import plot_time_series
 from suspension_ocp.studies.design_rules import force_limit
 from suspension_ocp.studies.designs import tuned_lqr
-from suspension_ocp.studies.hydraulic_loop import hydraulic_loop_margins
+from suspension_ocp.studies.hydraulic_loop import design_hydraulic_margins, hydraulic_loop_margins
 from suspension_ocp.synthesis.margin_floor import DEFAULT_FLOOR
 
 FAST = os.environ.get("SUSPENSION_OCP_FAST", "0") == "1"
@@ -175,30 +175,37 @@ pd.DataFrame({n.upper(): {
 #
 # On the van the gain runs behind the inner force loop (27) and the
 # valve-controlled cylinder, whose chambers resonate near 40 Hz.
-# `hydraulic_loop_margins` closes the hydraulic car with its force loop,
-# linearises it and breaks the outer loop at the force demand. It takes a
-# state-feedback gain, so it covers the LQR here; **to check the LQG and FPL on
-# the hydraulic loop as well, replace the body of `hydraulic_margins` below**
-# with a function that takes a whole design.
+# `design_hydraulic_margins` linearises the hydraulic car at its equilibrium and
+# each controller at its operating point, with the simulator's sampling (outer
+# block at 1 ms, force loop at 0.5 ms), and breaks the loop where it runs: at the
+# spool command (its gain margin is the valve-gain factor the loop tolerates)
+# and at the force demand. Every active design is checked against the floor
+# of the hydraulic loop (GM 6 dB, PM 45 deg).
 
 # %%
-K_van = tuned_lqr(van, ROAD_CLASS, SPEED).K  # the "lqr" design's gain, u = -K x
-hyd_design = so.build_design("lqr", vehicle=van, actuator=act, speed=SPEED,
-                             road_class=ROAD_CLASS)
+hyd_designs = {n: so.build_design(n, vehicle=van, actuator=act, speed=SPEED,
+                                  road_class=ROAD_CLASS) for n in active}
+hyd_design = hyd_designs["lqr"]
 k_p = hyd_design.spec.force_loop_gain
-
-
-def hydraulic_margins(name):
-    """Margins of one design on the linearised hydraulic loop (state feedback only)."""
-    if name != "lqr":
-        return None
-    return hydraulic_loop_margins(K_van, van_lin.state_names, vehicle=van, actuator=act, k_p=k_p)
-
-
-hyd_margins = {n: hydraulic_margins(n) for n in active}
+hyd_margins = {n: dict(design_hydraulic_margins(d)) for n, d in hyd_designs.items()}
 print(f"force loop k_p = {k_p:.4g} 1/s")
-print(hyd_margins["lqr"].summary())
-assert hyd_margins["lqr"].closed_loop_stable
+rows = []
+for n, breaks in hyd_margins.items():
+    for where, m in breaks.items():
+        rows.append({"design": n, "break": where, "GM [dB]": m.gain_margin_upper_db,
+                     "PM [deg]": m.phase_margin_deg, "delay [ms]": m.delay_margin_ms})
+        assert m.closed_loop_stable, (n, where)
+        assert m.gain_margin_upper_db >= 6.0 and m.phase_margin_deg >= 45.0, (n, where)
+print(pd.DataFrame(rows).to_string(index=False))
+# The LQR's gain through the state-feedback analysis of the same hydraulic car
+K_van = tuned_lqr(van, ROAD_CLASS, SPEED).K  # the "lqr" design's gain, u = -K x
+sf = hydraulic_loop_margins(K_van, van_lin.state_names, vehicle=van, actuator=act, k_p=k_p)
+print(sf.summary())
+assert sf.closed_loop_stable
+# two constructions of the same loop (the design's blocks; the gain on the car closed by (27))
+lqr_fd = hyd_margins["lqr"]["force demand"]
+assert abs(sf.gain_margin_upper_db - lqr_fd.gain_margin_upper_db) < 0.05
+assert abs(sf.phase_margin_deg - lqr_fd.phase_margin_deg) < 0.5
 
 # %% [markdown]
 # ## 3.5 Transmissibility
