@@ -52,6 +52,7 @@ import casadi as ca
 import numpy as np
 from scipy import stats
 
+from ..comfort import comfort_reactions
 from ..exceptions import SimulationError
 from ..metrics import decline_ratio
 from ..models.hydraulic.smoothing import signed_sqrt, smooth_ramp
@@ -690,7 +691,8 @@ def monte_carlo_markdown(summary: Mapping[str, Mapping[str, Interval]],
                   "VDV) and hydraulic power (supply pressure x supply flow), means with "
                   f"{pct} % intervals:", "",
               "| control | peak accel m/s^2 | peak defl mm | peak tire kN | a_w m/s^2 | "
-              "VDV m/s^1.75 | peak force kN | power kW |", "|---|---|---|---|---|---|---|---|"]
+              "VDV m/s^1.75 | peak force kN | power kW | comfort (ISO 2631-1 Annex C) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for row, cell in summary.items():
         lines.append(
             f"| {ROW_LABELS.get(row, row)} | {_pm(cell.get('peak_body_accel'))} | "
@@ -698,8 +700,17 @@ def monte_carlo_markdown(summary: Mapping[str, Mapping[str, Interval]],
             f"{_pm(cell.get('peak_dynamic_tire_load'), 1e-3)} | "
             f"{_pm(cell.get('rms_weighted_body_accel'))} | {_pm(cell.get('vdv_body_accel'))} | "
             f"{_pm(cell.get('peak_actuator_force'), 1e-3)} | "
-            f"{_pm(cell.get('hydraulic_power'), 1e-3)} |")
-    return lines + [""]
+            f"{_pm(cell.get('hydraulic_power'), 1e-3)} | {_comfort(cell)} |")
+    return lines + ["", "Comfort: the likely reactions the standard's Annex C gives for the "
+                        "mean a_w (its ranges overlap, so a value may carry two labels).", ""]
+
+
+def _comfort(cell: Mapping[str, Any]) -> str:
+    """ISO 2631-1 Annex C labels of a row's mean weighted acceleration."""
+    aw = cell.get("rms_weighted_body_accel")
+    if aw is None or not math.isfinite(aw.mean):
+        return "-"
+    return " / ".join(comfort_reactions(max(aw.mean, 0.0)))
 
 
 # ------------------------------------------------------- rows at equal force
