@@ -367,3 +367,20 @@ def test_tune_save_design_then_simulate_design_round_trip(capsys, tmp_path):
     m = json.loads(out)
     assert m["settings"]["controller"] == "lqr" and not m["settings"]["ideal_force"]
     assert m["rms_body_accel"] == pytest.approx(rows[0]["rms_body_accel"], rel=0.10)
+
+
+def test_reproduce_help_states_the_monte_carlo_defaults_it_uses():
+    """The seed counts --help promises are the ones the study runs with."""
+    import re
+
+    from suspension_ocp.cli import build_parser
+    from suspension_ocp.studies.monte_carlo import MonteCarloSettings
+
+    sub = build_parser()._subparsers._group_actions[0].choices["reproduce"]
+    text = " ".join(sub.format_help().split())
+    mc = MonteCarloSettings()
+    seeds = re.search(r"--seeds N road seeds of the Monte Carlo Table 5 \(>= 2; default (\d+)",
+                      text)
+    sweep = re.search(r"speed sweep with intervals \(>= 2; default (\d+)", text)
+    assert seeds and int(seeds.group(1)) == mc.n_seeds
+    assert sweep and int(sweep.group(1)) == mc.sweep_seeds

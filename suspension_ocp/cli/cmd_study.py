@@ -48,7 +48,7 @@ def register(sub: Any) -> None:
                      help="worker processes for the runs (1: this process); the files do not "
                           "depend on it")
     rep.add_argument("--seeds", type=_records, default=None, metavar="N",
-                     help="road seeds of the Monte Carlo Table 5 (>= 2; default 64, or 3 "
+                     help="road seeds of the Monte Carlo Table 5 (>= 2; default 160, or 3 "
                           "with --fast)")
     rep.add_argument("--sweep-seeds", type=_records, default=None, metavar="N",
                      help="road seeds per speed of the speed sweep with intervals (>= 2; "

@@ -191,9 +191,9 @@ class MonteCarloSettings:
         Records per row (>= 2). Per-seed decline ratios of 10 s class C
         records scatter by 5 to 10 percentage points (standard deviation; the
         deflection's most), so 64 seeds left four of the study's 18 intervals
-        between +/-2.0 and +/-2.6 points; with the default 128 the widest is
-        +/-2.0 (the equal-force LQR's deflection), the others +/-0.9 to +/-1.9
-        (the table says whether every interval met the target).
+        between +/-2.0 and +/-2.6 points, and 128 left the tuned FPL's
+        deflection at +/-2.1; the default 160 brings every interval inside
+        +/-2 (the table says whether every interval met the target).
     first_seed : int
         Seeds ``first_seed .. first_seed + n_seeds - 1``; Table 5's single
         record (seed 2024) is not among the defaults, so the two are independent.
@@ -206,7 +206,7 @@ class MonteCarloSettings:
         Records per row and speed of the speed sweep (>= 2).
     """
 
-    n_seeds: int = 128
+    n_seeds: int = 160
     first_seed: int = 0
     confidence: float = 0.95
     target_half_width: float = 2.0
