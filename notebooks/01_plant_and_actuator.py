@@ -50,9 +50,15 @@ from suspension_ocp.plotting import (
     plot_force_velocity_envelope,
     plot_road,
     plot_time_series,
+    plot_transmissibility,
 )
 from suspension_ocp.road import bump_road, iso8608_psd, iso8608_road, road_roughness
 from suspension_ocp.sim.simulate import simulate
+from suspension_ocp.synthesis.frequency import (
+    frequency_grid,
+    invariant_points,
+    road_transmissibility,
+)
 from suspension_ocp.studies.actuator import (
     force_step_response,
     force_velocity_envelope,
@@ -260,6 +266,32 @@ keys = ["rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load",
 pd.DataFrame(
     {"class C road": [run_c.metrics[k] for k in keys],
      "bump": [run_bump.metrics[k] for k in keys]}, index=keys)
+
+# %% [markdown]
+# ### The passive suspension in frequency
+#
+# What a designer looks at first: the transmissibility from the road height to
+# the three indicators (`synthesis.frequency.road_transmissibility` on the
+# plant linearised with the actuator force at zero). The body mode sits near
+# 2.5 Hz and the wheel hop near 10 Hz; the rings are the invariant points, which
+# no suspension force can move (exact with no tire damping, approximate with
+# Table 4's $c_t$): body acceleration $k_t/m_s$ at $\sqrt{k_t/m_u}$, deflection
+# $(m_s+m_u)/m_s$ at $\sqrt{k_t/(m_s+m_u)}$. The flat body-acceleration
+# magnitude of about 350 (m/s$^2$)/m above the wheel hop is that invariant
+# point's level, which is why the active designs of notebook 2 cannot lower it.
+
+# %%
+omega_tr = frequency_grid(0.1, 100.0, 600)  # rad/s, 0.1-100 Hz
+passive_tr = road_transmissibility(plant.linearize(), omega_tr)
+fig = plot_transmissibility({"PS": passive_tr}, invariant_points=invariant_points(vehicle),
+                            title="passive suspension: transmissibility from the road height")
+body_tr = passive_tr.magnitude("body_accel")
+f_peak_body = omega_tr[np.argmax(body_tr / omega_tr**2)] / (2 * np.pi)
+print(f"body displacement transmissibility peaks at {f_peak_body:.2f} Hz; "
+      f"|H_accel| at 100 Hz = {body_tr[-1]:.0f} (m/s^2)/m, k_t/m_s = "
+      f"{vehicle.tire_stiffness / vehicle.sprung_mass:.0f}")
+# below the body mode the body follows the road: |H_accel| / w^2 -> 1
+assert abs(body_tr[0] / omega_tr[0] ** 2 - 1.0) < 0.01
 
 # %% [markdown]
 # Note the ratio of RMS body acceleration to RMS deflection, of the order of

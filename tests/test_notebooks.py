@@ -55,6 +55,10 @@ print(_json.dumps({
     "n_welch": n_welch.tolist(), "G_welch": G_welch.tolist(),
     "rise_time_63": rise_time_63, "k_p": K_P,
     "stall_push": stall_push, "stall_pull": stall_pull,
+    "tr_omega": omega_tr[::30].tolist(),
+    "tr_body": passive_tr.magnitude("body_accel")[::30].tolist(),
+    "tr_defl": passive_tr.magnitude("suspension_deflection")[::30].tolist(),
+    "tr_tire": passive_tr.magnitude("dynamic_tire_load")[::30].tolist(),
 }))
 """,
     NB2: """
@@ -239,9 +243,9 @@ def test_plant_notebook_runs_on_this_interpreter_in_fast_mode(executed):
     assert probe["executable"] == sys.executable
     assert probe["prefix"] == sys.prefix
     assert probe["fast"] is True
-    # road, road PSD, bump, passive on the C road, passive on the bump,
-    # force-velocity envelope, force step: 7 figures, each shown once.
-    assert _figure_count(nb) == 7
+    # road, road PSD, bump, passive on the C road, passive on the bump, the passive
+    # transmissibility, force-velocity envelope, force step: 8 figures, each shown once.
+    assert _figure_count(nb) == 8
 
 
 def test_plant_notebook_poles_match_the_equations_of_motion(executed):
@@ -252,6 +256,21 @@ def test_plant_notebook_poles_match_the_equations_of_motion(executed):
     # Same matrix entries up to rounding; the eigenvalues are well separated
     # (|p| from 15 to 133 1/s), so 1e-9 relative is ample for double precision.
     np.testing.assert_allclose(got, expected, rtol=1e-9)
+
+
+def test_plant_notebook_transmissibility_matches_the_equations_of_motion(executed):
+    """The passive transmissibility against H(jw) of (1)-(2) assembled here, per m of road."""
+    _, probe = executed(NB1)
+    A, _ = _quarter_car_matrices()
+    w = np.asarray(probe["tr_omega"])
+    # road velocity column of (1)-(2); per m of road height the road velocity is jw
+    e = np.array([0.0, -1.0, 0.0, C_T / M_U])
+    H_x = np.array([1j * wk * np.linalg.solve(1j * wk * np.eye(4) - A, e) for wk in w])
+    np.testing.assert_allclose(probe["tr_body"], np.abs(H_x @ A[2]), rtol=1e-9)
+    np.testing.assert_allclose(probe["tr_defl"], np.abs(H_x[:, 0]), rtol=1e-9)
+    # tire force k_t (z_u - z_r) + c_t (dz_u - dz_r), its sign irrelevant to |H|
+    tire = K_T * H_x[:, 1] + C_T * (H_x[:, 3] - 1j * w)
+    np.testing.assert_allclose(probe["tr_tire"], np.abs(tire), rtol=1e-9)
 
 
 def test_plant_notebook_road_psd_follows_iso8608(executed):
