@@ -233,3 +233,36 @@ def test_errors(hplant, step):
         force_loop(hplant, k_p=100.0, period=period, pressure_margin=0.5)
     with pytest.raises(ControllerError, match="period"):
         force_loop(hplant, k_p=100.0, period=-1.0)
+
+
+def test_spool_inversion_inverts_the_valve_flow_law():
+    # Round trip x -> Q -> x through the plant's forward law K (r(x) g+ - r(-x) g-),
+    # r the underlap ramp: inside the underlap (Newton on the quartic), on the
+    # linear branches (closed form) and at gain ratios up to 45 (an orifice root
+    # at its floor against a wide-open land), plus scipy's root of the same law.
+    from scipy.optimize import brentq
+
+    from suspension_ocp.control.force_loop import spool_inversion
+    from suspension_ocp.models.hydraulic.params import ActuatorParams
+    from suspension_ocp.models.hydraulic.smoothing import smooth_ramp
+
+    a = ActuatorParams.paper()
+    k_v, lap = a.valve_flow_constant, a.spool_underlap
+    xs, gp, gn = ca.SX.sym("x"), ca.SX.sym("gp"), ca.SX.sym("gn")
+    flow = ca.Function("flow", [xs, gp, gn],
+                       [k_v * (smooth_ramp(xs, lap) * gp - smooth_ramp(-xs, lap) * gn)])
+    q = ca.SX.sym("q")
+    inv = ca.Function("inv", [q, gp, gn], [spool_inversion(a)(q, gp, gn)])
+    gains = [100.0, 700.0, 3000.0, 4500.0]
+    spools = lap * np.concatenate([np.linspace(-3.0, 3.0, 61), [-1.0 + 1e-9, 1.0 - 1e-9]])
+    for g_pos in gains:
+        for g_neg in gains:
+            for x in spools:
+                target = float(flow(x, g_pos, g_neg))
+                back = float(inv(target, g_pos, g_neg))
+                assert back == pytest.approx(x, rel=1e-9, abs=1e-9 * lap)
+            for frac in (-0.7, -0.2, 0.1, 0.6):
+                target = frac * k_v * lap * (g_pos if frac > 0 else g_neg)
+                root = brentq(lambda x, t=target, p=g_pos, n=g_neg: float(flow(x, p, n)) - t,
+                              -lap, lap, xtol=1e-18)
+                assert float(inv(target, g_pos, g_neg)) == pytest.approx(root, abs=1e-9 * lap)

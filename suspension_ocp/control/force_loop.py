@@ -71,11 +71,11 @@ import numpy as np
 from ..exceptions import ControllerError
 from ..models.hydraulic.chamber import operating_point
 from ..models.hydraulic.params import ActuatorParams
-from ..models.hydraulic.smoothing import signed_sqrt, smooth_ramp
+from ..models.hydraulic.smoothing import signed_sqrt
 from ..models.plant import Plant
 from .base import Controller, check_period, check_plant, make_controller
 
-__all__ = ["force_loop", "FORCE_LOOP_AUX"]
+__all__ = ["force_loop", "spool_inversion", "FORCE_LOOP_AUX"]
 
 FORCE_LOOP_AUX = (
     "saturated [-]",
@@ -177,7 +177,7 @@ def force_loop(
     d_force = _force_change(fp_d, fp, fp_prev, k_p=k_p, period=period, feedforward=feedforward)
     ch = _chambers(a, m)
     need = _flow_requirement(a, ch, m, d_force, v_mid, period)
-    invert = _spool_inversion(a)
+    invert = spool_inversion(a)
     roots = _orifice_roots(a, m)
     xv_force = invert(need, ch.c1 * roots.s1p + ch.c2 * roots.s2p,
                       ch.c1 * roots.s1n + ch.c2 * roots.s2n)
@@ -395,26 +395,51 @@ def _orifice_roots(a: ActuatorParams, m: _Measured) -> _Roots:
     return _Roots(s1p=s1p, s1n=s1n, s2p=s2p, s2n=s2n)
 
 
-def _spool_inversion(a: ActuatorParams) -> Callable[[ca.SX, ca.SX, ca.SX], ca.SX]:
-    """Step 4: the spool that passes a target flow ``K (r(x) g+ - r(-x) g-)``, by Newton.
+def spool_inversion(a: ActuatorParams) -> Callable[[ca.SX, ca.SX, ca.SX], ca.SX]:
+    """Step 4: the spool that passes a target flow ``K (r(x) g+ - r(-x) g-)``.
 
-    ``r`` is the plant's underlap ramp, so its null flows are included; the map
-    is monotone in ``x``, exact on the linear branches and inverted by
-    :data:`_NEWTON_STEPS` Newton steps inside the underlap. The result is
-    bounded by :data:`_SPOOL_GUARD` spool travels against a vanishing gain.
+    ``r`` is the plant's underlap ramp (``smooth_ramp`` of half-width ``w``),
+    so its null flows are included. The map is monotone in ``x`` and linear
+    outside the underlap, where its inverse is closed: ``x = Q/(K g+)`` for
+    ``Q >= K w g+`` and ``x = Q/(K g-)`` for ``Q <= -K w g-``. Inside it, with
+    ``s = x/w``, the flow is the quartic ``K w (s (g+ + g-)/2 + (g+ - g-) E(s))``,
+    ``E(s) = 3/16 + 3/8 s^2 - 1/16 s^4`` (the ramp's even part), solved by
+    :data:`_NEWTON_STEPS` Newton steps on the polynomial, each kept in ``[-1, 1]``
+    and started from the linear guess ``Q/(K g)``. Its slope is at least
+    ``K min(g+, g-) > 0``. The result is bounded by :data:`_SPOOL_GUARD` spool
+    travels against a vanishing gain.
+
+    Parameters
+    ----------
+    a : ActuatorParams
+        The actuator whose valve flow constant ``K`` and underlap ``w`` are inverted.
+
+    Returns
+    -------
+    callable
+        ``invert(target, g_pos, g_neg) -> x_v`` on CasADi expressions or numbers:
+        the target weighted flow (the unit of ``K g``), the positive gains ``g+``,
+        ``g-`` of the two spool directions, the spool position (m).
     """
     k_v = a.valve_flow_constant
     lap = a.spool_underlap
-    xs, gp, gn = ca.SX.sym("xs"), ca.SX.sym("gp"), ca.SX.sym("gn")
-    flow = k_v * (smooth_ramp(xs, lap) * gp - smooth_ramp(-xs, lap) * gn)
-    phi = ca.Function("phi", [xs, gp, gn], [flow, ca.jacobian(flow, xs)])
+    x_guard = _SPOOL_GUARD * a.spool_travel
 
     def invert(target: ca.SX, g_pos: ca.SX, g_neg: ca.SX) -> ca.SX:
-        x = ca.if_else(target >= 0, target / (k_v * g_pos), target / (k_v * g_neg))
+        x_pos, x_neg = target / (k_v * g_pos), target / (k_v * g_neg)
+        x_lin = ca.if_else(target >= 0, x_pos, x_neg)
+        if lap <= 0.0:  # the ideal critically lapped valve: two linear branches
+            return ca.fmin(ca.fmax(x_lin, -x_guard), x_guard)
+        mean, diff = 0.5 * (g_pos + g_neg), g_pos - g_neg
+        tau = target / (k_v * lap)
+        s = x_lin / lap
         for _ in range(_NEWTON_STEPS):
-            val, slope = phi(x, g_pos, g_neg)
-            x = x - (val - target) / slope
-        return ca.fmin(ca.fmax(x, -_SPOOL_GUARD * a.spool_travel), _SPOOL_GUARD * a.spool_travel)
+            s = ca.fmin(ca.fmax(s, -1.0), 1.0)
+            s2 = s * s
+            resid = mean * s + diff * (3.0 / 16.0 + s2 * (3.0 / 8.0 - s2 / 16.0)) - tau
+            s = s - resid / (mean + diff * s * (0.75 - 0.25 * s2))
+        x = ca.if_else(x_pos >= lap, x_pos, ca.if_else(x_neg <= -lap, x_neg, lap * s))
+        return ca.fmin(ca.fmax(x, -x_guard), x_guard)
 
     return invert
 
