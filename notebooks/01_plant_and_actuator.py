@@ -54,15 +54,15 @@ from suspension_ocp.plotting import (
 )
 from suspension_ocp.road import bump_road, iso8608_psd, iso8608_road, road_roughness
 from suspension_ocp.sim.simulate import simulate
-from suspension_ocp.synthesis.frequency import (
-    frequency_grid,
-    invariant_points,
-    road_transmissibility,
-)
 from suspension_ocp.studies.actuator import (
     force_step_response,
     force_velocity_envelope,
     report_text,
+)
+from suspension_ocp.synthesis.frequency import (
+    frequency_grid,
+    invariant_points,
+    road_transmissibility,
 )
 
 FAST = os.environ.get("SUSPENSION_OCP_FAST", "0") == "1"

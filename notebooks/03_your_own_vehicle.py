@@ -126,7 +126,8 @@ limit = force_limit(van, act)
 # The envelope's midpoint carries the body, and its half-width is the authority.
 assert np.isclose((push - pull) / 2, ms * G, rtol=1e-3), ((push - pull) / 2, ms * G)
 assert np.isclose(limit, sizing.authority_ratio * ms * G, rtol=1e-3), limit
-print(f"stall push {push / 1e3:.2f} kN, pull {pull / 1e3:.2f} kN, authority +/-{limit / 1e3:.2f} kN")
+print(f"stall push {push / 1e3:.2f} kN, pull {pull / 1e3:.2f} kN, "
+      f"authority +/-{limit / 1e3:.2f} kN")
 
 # %% [markdown]
 # ## 3.3 The four designs
