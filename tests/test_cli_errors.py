@@ -110,6 +110,13 @@ CASES = [
     ("out of range", "reproduce --road-dt 0", "--road-dt"),
     ("out of range", "reproduce --road-dt 0.5", "--road-dt"),
     ("unknown name", "reproduce --road-method white", "--road-method"),
+    ("unknown name", "simulate --road-method white", "--road-method"),
+    ("conflict", "simulate --road bump --road-method spectral", "--road-method"),
+    ("conflict", "simulate --road-file sample --road-method filtered-noise",
+     "--road-method"),
+    ("malformed number", "reproduce --run-in soon", "--run-in"),
+    ("out of range", "reproduce --run-in -1", "--run-in"),
+    ("non-finite number", "reproduce --run-in inf", "--run-in"),
     ("out of range", "reproduce --sweep-seeds 0", "--sweep-seeds"),
     ("out of range", "simulate --speed -3", "--speed"),
     ("out of range", "simulate --duration -1", "--duration"),
@@ -244,7 +251,9 @@ CASES = [
     ("resource or physics", "margins --controller lqr --vehicle {stiff_tire.toml}",
      "ill-conditioned"),
     # --- runs that are not physical: the divergence guard's one line
-    ("resource or physics", "simulate --vehicle {very_stiff_tire.toml} --duration 1",
+    # the paper's road (9): its white road velocity into a 3.8e9 N/m tire
+    ("resource or physics", "simulate --vehicle {very_stiff_tire.toml} --duration 1 "
+     "--road-method filtered-noise",
      "dynamic_tire_load"),
     ("resource or physics", "simulate --road iso-h --duration 1", "not physical"),
     ("resource or physics", "simulate --controller lqg --ideal-force --duration 0.5 "

@@ -202,7 +202,9 @@ def test_the_cli_turns_a_run_that_is_not_physical_into_one_line_and_exit_2(capsy
              if not k.startswith("bump_stop")}
     table["tire_stiffness"] = 3.8e9
     stiff.write_text("[vehicle]\n" + "".join(f"{k} = {v!r}\n" for k, v in table.items()))
-    for argv in (["simulate", "--vehicle", str(stiff), "--duration", "1"],
+    # the paper's road (9): its white road velocity into a 3.8e9 N/m tire
+    for argv in (["simulate", "--vehicle", str(stiff), "--duration", "1", "--road-method",
+                  "filtered-noise"],
                  ["simulate", "--controller", "lqg", "--ideal-force", "--duration", "0.5",
                   "--sensor-noise", "body_accel=1e308"]):
         with np.errstate(over="ignore"):

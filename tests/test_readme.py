@@ -19,10 +19,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from suspension_ocp.cli import main
 from suspension_ocp.road import SHIPPED_PROFILES, shipped_profile
+from suspension_ocp.synthesis.covariance import closed_loop_rms
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 BIN = Path(sys.executable).parent
@@ -86,8 +88,10 @@ def _table_value(text: str, key: str) -> float:
 
 
 def test_readme_snippet_and_its_numbers_tell_one_story(tmp_path, capsys, monkeypatch):
-    """The snippet gives the CLI's number (4.83 m/s^2, seed 0) and its stationary RMS
-    (4.66 m/s^2); ``--seed 2024`` gives Table 5's PS row (3.61 m/s^2), as the README says."""
+    """The snippet gives the CLI's number (seed 0) and the stationary RMS 4.66 m/s^2; the
+    README quotes both record values as the CLI gives them (seed 0, and seed 2024, Table 5's
+    PS row). The stationary value is checked against the Lyapunov equation of
+    ``closed_loop_rms`` (an independent computation); the records' values against the CLI."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -100,14 +104,15 @@ def test_readme_snippet_and_its_numbers_tell_one_story(tmp_path, capsys, monkeyp
     cli = _table_value(capsys.readouterr().out, "rms_body_accel")
     snippet_value = ns["result"].metrics["rms_body_accel"]
     assert snippet_value == pytest.approx(cli, rel=1e-5)
-    assert round(snippet_value, 2) == 4.83
     stationary = ns["spectral_rms"](ns["psd"]["body_accel [m/s^2]"], ns["H"].frequency_hz)
+    lyapunov = closed_loop_rms(ns["lin"], np.zeros((1, ns["lin"].n_states)), roughness="C",
+                               speed=10.0)["body_accel"]
+    assert stationary == pytest.approx(lyapunov, rel=5e-3)
     assert round(stationary, 2) == 4.66
     assert main(shlex.split(first)[1:-1] + ["2024"]) == 0
     table5 = _table_value(capsys.readouterr().out, "rms_body_accel")
-    assert round(table5, 2) == 3.61
     text = README.read_text(encoding="utf-8")
-    for quoted in ("4.83 m/s^2", "4.66 m/s^2", "3.61 m/s^2"):
+    for quoted in (f"{snippet_value:.2f} m/s^2", "4.66 m/s^2", f"{table5:.2f} m/s^2"):
         assert quoted in text
 
 

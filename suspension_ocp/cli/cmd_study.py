@@ -7,6 +7,9 @@ from typing import Any
 
 from ..outputs import check_output_dir
 from .common import (
+    DEFAULT_ROAD_DT,
+    DEFAULT_ROAD_METHOD,
+    ROAD_METHODS,
     actuator,
     add_road,
     add_vehicle,
@@ -53,14 +56,20 @@ def register(sub: Any) -> None:
     rep.add_argument("--sweep-seeds", type=_records, default=None, metavar="N",
                      help="road seeds per speed of the speed sweep with intervals (>= 2; "
                           "default 16, or 2 with --fast)")
-    rep.add_argument("--road-method", choices=("filtered-noise", "spectral"),
-                     default="filtered-noise",
-                     help="random road: the paper's (9) (white road velocity) or the ISO 8608 "
-                          "spectrum in the paper's band (converges in the road step; "
-                          "docs/convergence.md)")
-    rep.add_argument("--road-dt", type=_road_step, default=0.01, metavar="S",
-                     help="step of the random road (s); 0.005 with --road-method spectral "
-                          "moves no figure by more than 0.3 %%")
+    rep.add_argument("--road-method", choices=ROAD_METHODS, default=DEFAULT_ROAD_METHOD,
+                     help="random road: spectral (default), the ISO 8608 spectrum in the "
+                          "paper's band 0.011-2.83 1/m, which converges in the road step; or "
+                          "filtered-noise, the paper's reading (9), whose white road velocity "
+                          "leaves the tire load unconverged (docs/convergence.md)")
+    rep.add_argument("--road-dt", type=_road_step, default=None, metavar="S",
+                     help=f"step of the random road (s); default {DEFAULT_ROAD_DT:g} s, where "
+                          "halving it and the plant step moves no Table 5 figure by more than "
+                          "0.5 %%; the paper samples (9) at 0.01 s")
+    rep.add_argument("--run-in", type=real("s", minimum=0.0, strict=False),
+                     default=None, metavar="S",
+                     help="start of every Monte Carlo record left out, so the record means "
+                          "estimate the stationary values (s); default "
+                          "2 s (MonteCarloSettings.run_in), 0 for records from rest")
     add_vehicle(rep)
     rep.set_defaults(func=run_reproduce)
 
@@ -143,8 +152,10 @@ def run_reproduce(args: argparse.Namespace) -> int:
     base = MonteCarloSettings(n_seeds=3, sweep_seeds=2) if args.fast else MonteCarloSettings()
     mc = MonteCarloSettings(
         n_seeds=base.n_seeds if args.seeds is None else args.seeds,
-        sweep_seeds=base.sweep_seeds if args.sweep_seeds is None else args.sweep_seeds)
-    settings = StudySettings(road_method=args.road_method, road_dt=args.road_dt)
+        sweep_seeds=base.sweep_seeds if args.sweep_seeds is None else args.sweep_seeds,
+        run_in=base.run_in if args.run_in is None else args.run_in)
+    settings = StudySettings(road_method=args.road_method,
+                             road_dt=DEFAULT_ROAD_DT if args.road_dt is None else args.road_dt)
     run_paper_study(out, settings=settings, fast=args.fast, progress=True, jobs=args.jobs,
                     monte_carlo=mc, **_source(args))
     return 0

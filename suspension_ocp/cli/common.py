@@ -29,7 +29,7 @@ __all__ = [
     "road_for", "make_road", "design_spec", "vehicle_source", "vehicle", "actuator",
     "vehicle_label", "controller_name", "design_road", "build", "fixed_by_design",
     "add_vehicle", "add_speed", "add_design_road", "add_road", "TUNE_WRITER",
-    "EXPORT_WRITER",
+    "EXPORT_WRITER", "ROAD_METHODS", "DEFAULT_ROAD_METHOD", "DEFAULT_ROAD_DT",
 ]
 
 TUNE_WRITER = "suspension-ocp tune"
@@ -40,6 +40,17 @@ EXPORT_WRITER = "suspension-ocp export"
 
 ISO_ROADS = tuple(f"iso-{c}" for c in "abcdefgh")
 """The ISO 8608 road names (the design road of ``margins``, ``tune``, ``export``)."""
+
+# The road package's DEFAULT_ROAD_METHOD, DEFAULT_ROAD_DT and GENERATOR_METHODS, written
+# out so that building the parser imports no numpy (tests/test_cli.py checks they agree).
+ROAD_METHODS = ("spectral", "filtered-noise")
+"""Generators of the random ISO roads (``--road-method``): the converged default first."""
+
+DEFAULT_ROAD_METHOD = "spectral"
+"""The CLI's random road: the ISO 8608 spectrum in the paper's band (not the paper's (9))."""
+
+DEFAULT_ROAD_DT = 0.005
+"""The CLI's step of the random road (s), converged to 0.5 % (``docs/convergence.md``)."""
 
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d+")
@@ -365,8 +376,9 @@ def road_for(args: argparse.Namespace, *, sim_dt: float | None,
     -------
     tuple
         ``(name, seed, road_dt, duration)``: the seed only for ISO roads, the road
-        step ``--road-dt`` if given, else the paper's 0.01 s for ISO roads and
-        ``sim_dt`` for the bump and files, the duration None for a whole file.
+        step ``--road-dt`` if given, else :data:`DEFAULT_ROAD_DT` (5 ms) for ISO
+        roads and ``sim_dt`` for the bump and files, the duration None for a whole
+        file. ``--road-method`` with a road that is not an ISO road is an error.
     """
     if args.road_file is not None and args.road is not None:
         raise SuspensionOCPError("--road and --road-file are exclusive; pass one of them")
@@ -375,8 +387,11 @@ def road_for(args: argparse.Namespace, *, sim_dt: float | None,
     if args.seed is not None and not iso:
         raise SuspensionOCPError(f"--seed applies to the random ISO roads only; the {name} "
                                  "road has no randomness: drop --seed")
+    if getattr(args, "road_method", None) is not None and not iso:
+        raise SuspensionOCPError(f"--road-method applies to the random ISO roads only; the "
+                                 f"{name} road is not generated: drop --road-method")
     seed = (0 if args.seed is None else args.seed) if iso else None
-    road_dt = args.road_dt if args.road_dt is not None else (0.01 if iso else sim_dt)
+    road_dt = args.road_dt if args.road_dt is not None else (DEFAULT_ROAD_DT if iso else sim_dt)
     file_road = name == "file" or name.startswith("file:")
     duration = args.duration if args.duration is not None else (None if file_road else 10.0)
     return name, seed, road_dt, duration
@@ -385,6 +400,9 @@ def road_for(args: argparse.Namespace, *, sim_dt: float | None,
 def make_road(args: argparse.Namespace, name: str, seed: int | None, road_dt: float,
               duration: float | None, *, speed: float) -> Any:
     """The road of :func:`road_for`'s resolution, driven at ``speed``.
+
+    An ISO road is made by ``--road-method`` if given, else by
+    :data:`DEFAULT_ROAD_METHOD`.
 
     Parameters
     ----------
@@ -410,7 +428,9 @@ def make_road(args: argparse.Namespace, name: str, seed: int | None, road_dt: fl
     if name == "file" or name.startswith("file:"):
         path = args.road_file if name == "file" else name[5:]
         return measured_road(path, speed=speed, dt=road_dt, duration=duration)
-    return road_from_name(name, speed=speed, duration=duration, dt=road_dt, seed=seed)
+    method = getattr(args, "road_method", None)
+    return road_from_name(name, speed=speed, duration=duration, dt=road_dt, seed=seed,
+                          method=DEFAULT_ROAD_METHOD if method is None else method)
 
 
 
@@ -726,5 +746,11 @@ def add_road(p: argparse.ArgumentParser, duration_help: str) -> None:
                    help="seed of the random ISO road (an error with the bump or a file); "
                         "default 0")
     p.add_argument("--road-dt", type=real("s", minimum=0.0), default=None,
-                   help="sample step of the road [s], linearly interpolated; default the "
-                        "paper's 0.01 s for ISO roads, the plant step for the bump and files")
+                   help=f"sample step of the road [s], linearly interpolated; default "
+                        f"{DEFAULT_ROAD_DT:g} s for ISO roads (the paper's (9) is sampled "
+                        "at 0.01 s), the plant step for the bump and files")
+    p.add_argument("--road-method", choices=ROAD_METHODS, default=None,
+                   help="generator of the ISO roads: spectral (default), the ISO 8608 "
+                        "spectrum in the paper's band 0.011-2.83 1/m, converged in the road "
+                        "step; filtered-noise, the paper's reading (9), white road velocity "
+                        "(docs/convergence.md); an error with the bump or a file")

@@ -5,7 +5,10 @@ The paper (section 2.2) excites the quarter car with two roads:
 * a random road of ISO 8608 class C, whose one-sided spatial displacement PSD
   is (8) ``G_q(n) = G_q(n0) (n / n0)^-w`` with ``n0 = 0.1 1/m``, ``w = 2``,
   generated in time by the filtered white noise (9) (:mod:`.iso8608`, where
-  the reading of (9) is explained);
+  the reading of (9) is explained). The study and the CLI generate it by default
+  as the ISO 8608 spectrum inside the paper's band 0.011-2.83 1/m at a 5 ms step
+  (:data:`DEFAULT_ROAD_METHOD`, :data:`DEFAULT_ROAD_DT`), whose figures converge
+  in the road step; (9) stays available as the paper's reading;
 * a cosine bump (10) of height ``h = 0.11 m`` and length ``l = 0.6 m``, met at
   ``v = 10 m/s`` (:func:`bump_road`).
 
@@ -24,10 +27,14 @@ import numpy as np
 
 from ..exceptions import RoadError
 from .iso8608 import (
+    DEFAULT_ROAD_DT,
+    DEFAULT_ROAD_METHOD,
     GENERATOR_METHODS,
     ISO8608_BAND,
     ISO8608_CLASSES,
     ISO8608_N0,
+    PAPER_ROAD_DT,
+    PAPER_ROAD_METHOD,
     iso8608_psd,
     iso8608_road,
     road_roughness,
@@ -40,6 +47,10 @@ __all__ = [
     "ISO8608_N0",
     "ISO8608_BAND",
     "GENERATOR_METHODS",
+    "DEFAULT_ROAD_METHOD",
+    "DEFAULT_ROAD_DT",
+    "PAPER_ROAD_METHOD",
+    "PAPER_ROAD_DT",
     "ROAD_NAMES",
     "RoadProfile",
     "road_roughness",

@@ -20,6 +20,10 @@ __all__ = [
     "ISO8608_N0",
     "ISO8608_BAND",
     "GENERATOR_METHODS",
+    "DEFAULT_ROAD_METHOD",
+    "DEFAULT_ROAD_DT",
+    "PAPER_ROAD_METHOD",
+    "PAPER_ROAD_DT",
     "road_roughness",
     "iso8608_psd",
     "iso8608_road",
@@ -44,6 +48,24 @@ Class A is 16e-6 m^3 and each class is four times the previous one (class C is
 GENERATOR_METHODS = ("filtered-noise", "spectral")
 """Generators of :func:`iso8608_road`."""
 _METHODS = GENERATOR_METHODS
+
+DEFAULT_ROAD_METHOD = "spectral"
+"""Random road of the study and the CLI: the ISO 8608 spectrum (8) inside the band
+:data:`ISO8608_BAND` the paper names, a departure from the paper's printed generator (9).
+Its road velocity has a finite variance, so every figure, the dynamic tire load with its
+``c_t dz_r`` term included, converges in the road step (``docs/convergence.md``); under
+(9) the road velocity is white and the tire load grows as ``1 / sqrt(dt)``."""
+
+DEFAULT_ROAD_DT = 0.005
+"""Road step (s) of :data:`DEFAULT_ROAD_METHOD`: halving it (and the plant step) moves no
+Table 5 figure by more than 0.5 % (``docs/convergence.md``)."""
+
+PAPER_ROAD_METHOD = "filtered-noise"
+"""The paper's reading of its road: the filtered white noise (9), kept as an option
+(``--road-method filtered-noise``)."""
+
+PAPER_ROAD_DT = 0.01
+"""The paper's road step (s), its 10 ms sampling of (9)."""
 # Harmonic spacing of the spectral method: at least this many harmonics per
 # lower band edge, so that even a short record carries the low band (8).
 _HARMONICS_PER_LOW_EDGE = 16

@@ -14,6 +14,13 @@ integrated with a smaller step. Two road forms are compared:
   as a sum of harmonics. Its velocity has finite variance, and every
   indicator converges in the road step.
 
+The study's default road is the spectral one at
+:data:`~suspension_ocp.road.DEFAULT_ROAD_DT`; :func:`halving_markdown` shows
+what halving that road step and the plant step does to every Table 5 figure.
+Every record leaves out the Monte Carlo's run-in
+(:attr:`~suspension_ocp.studies.monte_carlo.MonteCarloSettings.run_in`) as the
+study does.
+
 To change only the step, each road is made once at the finest step and
 decimated: the exact discretisation of (9) decimated is the exact
 discretisation at the coarser step (the same realisation), and the spectral
@@ -33,7 +40,10 @@ from ..sim.simulate import simulate
 from .monte_carlo import TABLE_INDICATORS, build_row, record_indicators, t_interval
 
 __all__ = ["ROAD_METHODS", "decimated_road", "step_convergence", "duration_convergence",
-           "convergence_markdown"]
+           "convergence_markdown", "halving_markdown", "HALVING_TARGET_PCT"]
+
+HALVING_TARGET_PCT = 0.5
+"""Issue 12's target: halving the road step and the plant step moves no figure by more (%)."""
 
 ROAD_METHODS = ("filtered-noise", "spectral")
 """Road forms compared: the paper's (9) and the band-limited ISO 8608 spectrum."""
@@ -72,7 +82,8 @@ def step_convergence(rows: Sequence[str], *, method: str, seeds: Sequence[int],
                      road_steps: Sequence[float] = (0.01, 0.005, 0.002, 0.001),
                      plant_step_divisors: Sequence[int] = (1, 2), road_class: str = "C",
                      speed: float = 10.0, duration: float = 10.0,
-                     source: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
+                     source: Mapping[str, Any] | None = None,
+                     run_in: float = 0.0) -> list[dict[str, Any]]:
     """Mean RMS indicators over ``seeds`` for each road step and plant step.
 
     Parameters
@@ -95,6 +106,9 @@ def step_convergence(rows: Sequence[str], *, method: str, seeds: Sequence[int],
         Record length (s).
     source : mapping, optional
         The study's vehicle, actuator and design.
+    run_in : float
+        Start of every record left out (s), >= 0; the record is ``run_in +
+        duration`` long.
 
     Returns
     -------
@@ -110,14 +124,15 @@ def step_convergence(rows: Sequence[str], *, method: str, seeds: Sequence[int],
                                   f"({finest:g} s); got {s:g} s")
         factors.append(k)
     fine = [_fine_road(method, int(sd), road_class=road_class, speed=speed,
-                       duration=duration, dt=finest) for sd in seeds]
+                       duration=run_in + duration, dt=finest) for sd in seeds]
     out = []
     for row in rows:
         design = build_row(row, speed=speed, road_class=road_class, source=source)
         for div in plant_step_divisors:
             for s, k in zip(road_steps, factors):
                 vals = [record_indicators(simulate(design.plant, design.controller,
-                                                   decimated_road(r, k), dt=design.dt / div))
+                                                   decimated_road(r, k), dt=design.dt / div),
+                                          discard=run_in)
                         for r in fine]
                 out.append({"row": row, "method": method, "road_dt": s,
                             "plant_dt": design.dt / div,
@@ -203,3 +218,52 @@ def convergence_markdown(steps: Sequence[Mapping[str, Any]],
                  for k, s in zip(TABLE_INDICATORS, (1.0, 1e3, 1e-3))]
         lines.append(f"| {d['row']} | {d['duration']:g} | " + " | ".join(cells) + " |")
     return lines
+
+
+def _case(steps: Sequence[Mapping[str, Any]], row: str, road_dt: float,
+          plant_dt: float) -> Mapping[str, Any]:
+    for s in steps:
+        if abs(s["road_dt"] - road_dt) <= 1e-9 * road_dt and \
+                abs(s["plant_dt"] - plant_dt) <= 1e-9 * plant_dt:
+            return s
+    raise SimulationError(f"steps lack the case road step {road_dt:g} s, plant step "
+                          f"{plant_dt:g} s of row {row!r}")
+
+
+def halving_markdown(steps: Sequence[Mapping[str, Any]], *, road_dt: float,
+                     target_pct: float = HALVING_TARGET_PCT) -> list[str]:
+    """Markdown table: each row's figures at ``road_dt`` and the design's plant step, and
+    how far halving the road step, the plant step, or both moves them.
+
+    Parameters
+    ----------
+    steps : sequence of mapping
+        :func:`step_convergence`'s rows of one road method, holding ``road_dt``
+        and ``road_dt / 2`` with plant-step divisors 1 and 2.
+    road_dt : float
+        The study's road step (s).
+    target_pct : float
+        The largest move allowed (%); the last line says whether every figure met it.
+
+    Returns
+    -------
+    list of str
+    """
+    lines = ["| control | accel m/s^2 | deflection mm | tire load kN | halve road step % | "
+             "halve plant step % | halve both % |", "|---|---|---|---|---|---|---|"]
+    worst = 0.0
+    for row in dict.fromkeys(s["row"] for s in steps):
+        mine = [s for s in steps if s["row"] == row]
+        plant = max(s["plant_dt"] for s in mine)
+
+        base = _case(mine, row, road_dt, plant)
+        cells = []
+        for r, p in ((road_dt / 2, plant), (road_dt, plant / 2), (road_dt / 2, plant / 2)):
+            ch = [100 * (_case(mine, row, r, p)[k] / base[k] - 1) for k in TABLE_INDICATORS]
+            worst = max(worst, *(abs(c) for c in ch))
+            cells.append(" / ".join(f"{c:+.2f}" for c in ch))
+        lines.append(f"| {row} | {base['rms_body_accel']:.4g} | "
+                     f"{1e3 * base['rms_suspension_deflection']:.4g} | "
+                     f"{1e-3 * base['rms_dynamic_tire_load']:.4g} | " + " | ".join(cells) + " |")
+    verdict = "met" if worst <= target_pct else "NOT met"
+    return lines + ["", f"Largest move {worst:.2f} %: the {target_pct:g} % target is {verdict}."]

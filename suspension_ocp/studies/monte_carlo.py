@@ -48,47 +48,26 @@ from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
-import casadi as ca
 import numpy as np
 from scipy import stats
 
 from ..comfort import comfort_reactions
 from ..exceptions import SimulationError
 from ..metrics import decline_ratio
-from ..models.hydraulic.smoothing import signed_sqrt, smooth_ramp
 from ..models.quarter_car import quarter_car
 from ..road import iso8608_road
 from ..sim.simulate import simulate
 from ..synthesis.covariance import closed_loop_rms, controller_rms
 from .designs import Design, build_design
 from .fpl_tuning import tune_fpl
+from .records import RECORD_INDICATORS, TABLE_INDICATORS, hydraulic_power, record_indicators
+from .stationary import band_limited_rms
 
 __all__ = ["Interval", "t_interval", "MonteCarloSettings", "PAPER_BOUNDS_WEIGHTS",
            "STUDY_ROWS", "ROW_LABELS", "register_row", "build_row", "record_indicators",
            "hydraulic_power", "run_monte_carlo", "summarise", "stationary_indicators",
            "RECORD_INDICATORS", "TABLE_INDICATORS", "write_monte_carlo_csv", "at_force_weights",
            "monte_carlo_markdown"]
-
-TABLE_INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
-"""The three indicators of Table 5."""
-
-RECORD_INDICATORS: dict[str, str] = {
-    "rms_body_accel": "m/s^2",
-    "rms_suspension_deflection": "m",
-    "rms_dynamic_tire_load": "N",
-    "peak_body_accel": "m/s^2",
-    "peak_suspension_deflection": "m",
-    "peak_dynamic_tire_load": "N",
-    "rms_weighted_body_accel": "m/s^2",
-    "vdv_body_accel": "m/s^1.75",
-    "rms_actuator_force": "N",
-    "peak_actuator_force": "N",
-    "hydraulic_power": "W",
-}
-"""What each record gives (unit): Table 5's RMS values, the peaks (max abs), the
-ISO 2631-1 frequency-weighted RMS (W_k) and vibration dose value of the body
-acceleration, the actuator force (the increment on the masses) and the mean
-hydraulic power drawn from the supply (:func:`hydraulic_power`)."""
 
 PAPER_BOUNDS_WEIGHTS: dict[str, float] = {
     "q1": 10 ** 3.5, "q2": 0.0, "q3": 7e-4, "q4": 7e-4, "r": 1e-9,
@@ -204,6 +183,15 @@ class MonteCarloSettings:
         (percentage points); the table says which do not.
     sweep_seeds : int
         Records per row and speed of the speed sweep (>= 2).
+    run_in : float
+        Start of every record left out (s), >= 0: each record is simulated
+        for ``run_in`` plus the study's duration and its values are taken on
+        the last ``duration`` seconds. A record starts at rest, and the
+        lightly damped passive body needs a few of its periods (about 1 s
+        each) to reach its stationary variance: from rest, 10 s records of
+        the passive car sit about 10 % below the stationary acceleration.
+        Default 2 s, beyond which the mean moves by less than its interval;
+        0 gives the paper's records from rest.
     """
 
     n_seeds: int = 160
@@ -211,8 +199,13 @@ class MonteCarloSettings:
     confidence: float = 0.95
     target_half_width: float = 2.0
     sweep_seeds: int = 16
+    run_in: float = 2.0
 
     def __post_init__(self) -> None:
+        if isinstance(self.run_in, bool) or not isinstance(self.run_in, (int, float)) or \
+                not 0.0 <= self.run_in < math.inf:
+            raise SimulationError(f"run_in must be a finite number >= 0 s (the start of every "
+                                  f"record left out); got {self.run_in!r}")
         for name in ("n_seeds", "sweep_seeds"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 2:
@@ -354,96 +347,19 @@ def build_row(name: str, *, ideal_force: bool = False, speed: float = 10.0,
     return design
 
 
-# ---------------------------------------------------------------- per record
-
-def hydraulic_power(result: Any, actuator: Any) -> float:
-    """Mean hydraulic power drawn from the supply, ``p_s`` times the supply flow (W).
-
-    The supply flow is the valve's flow from the pressure port: into chamber 1
-    through the land the spool opens when extending, into chamber 2 when
-    retracting, with the orifice law and the underlap of (11)-(12)
-    (:mod:`~suspension_ocp.models.hydraulic.chamber`), evaluated on the
-    recorded spool position and chamber pressures. A pressure-compensated pump
-    delivers exactly that flow at ``p_s``; relief flows are not counted.
-
-    Parameters
-    ----------
-    result : SimulationResult
-        A run on the hydraulic quarter car (it records the spool and pressures).
-    actuator : ActuatorParams
-        The run's actuator.
-
-    Returns
-    -------
-    float
-    """
-    a = actuator
-    x = ca.DM(result.signal("spool_position"))
-    p1 = ca.DM(result.signal("chamber_pressure_1"))
-    p2 = ca.DM(result.signal("chamber_pressure_2"))
-    ps, dpt = a.supply_pressure, a.orifice_transition_pressure
-    q = a.valve_flow_constant * (smooth_ramp(x, a.spool_underlap) * signed_sqrt(ps - p1, dpt)
-                                 + smooth_ramp(-x, a.spool_underlap) * signed_sqrt(ps - p2, dpt))
-    return float(ps * np.mean(np.asarray(q).ravel()))
-
-
-def record_indicators(result: Any, actuator: Any = None, *, discard: float = 0.0
-                      ) -> dict[str, float]:
-    """The :data:`RECORD_INDICATORS` of one run.
-
-    Parameters
-    ----------
-    result : SimulationResult
-        The run.
-    actuator : ActuatorParams, optional
-        The hydraulic actuator of the run, for :func:`hydraulic_power`; None
-        for the passive car (power 0) and the ideal-force car (power ``nan``).
-    discard : float
-        Leading time left out of the RMS and peak values (s), >= 0; 0 (the
-        paper's whole record) by default. The ISO 2631 values always use the
-        whole record (:attr:`SimulationResult.metrics`).
-
-    Returns
-    -------
-    dict
-    """
-    if not (isinstance(discard, (int, float)) and 0.0 <= discard < result.time[-1]):
-        raise SimulationError(f"discard must be >= 0 s and shorter than the record "
-                              f"({result.time[-1]:g} s); got {discard!r}")
-    keep = result.time >= discard - 1e-12
-    m = result.metrics
-
-    def series(name: str) -> np.ndarray:
-        return np.asarray(result.signal(name), dtype=float)[keep]
-
-    out: dict[str, float] = {}
-    for key in ("body_accel", "suspension_deflection", "dynamic_tire_load",
-                "actuator_force"):
-        x = series(key)
-        out[f"rms_{key}"] = float(np.sqrt(np.mean(x * x)))
-        out[f"peak_{key}"] = float(np.max(np.abs(x)))
-    out["rms_weighted_body_accel"] = float(m.get("rms_weighted_body_accel", math.nan))
-    out["vdv_body_accel"] = float(m.get("vdv_body_accel", math.nan))
-    if result.has_signal("spool_position") and actuator is not None:
-        out["hydraulic_power"] = hydraulic_power(result, actuator)
-    else:
-        out["hydraulic_power"] = 0.0 if np.all(series("actuator_force") == 0) else math.nan
-    return {k: out[k] for k in RECORD_INDICATORS}
-
-
 def _chunk_task(row: str, speed: float, seeds: Sequence[int], settings: Any,
-                source: Mapping[str, Any]) -> list[dict[str, Any]]:
+                source: Mapping[str, Any], run_in: float) -> list[dict[str, Any]]:
     """One row at one speed over a few seeds; plain data in and out (worker-safe)."""
     design = build_row(row, speed=speed, road_class=settings.road_class, source=source)
     actuator = design.spec.actuator if design.spec is not None else None
     rows = []
     for seed in seeds:
-        road = iso8608_road(settings.road_class, speed=speed, duration=settings.duration,
-                            dt=settings.road_dt, seed=int(seed),
-                            method=getattr(settings, "road_method", "filtered-noise"))
+        road = iso8608_road(settings.road_class, speed=speed,
+                            duration=run_in + settings.duration, dt=settings.road_dt,
+                            seed=int(seed), method=settings.road_method)
         res = simulate(design.plant, design.controller, road, dt=design.dt)
         rows.append({"row": row, "speed_kmh": round(speed * 3.6, 6), "seed": int(seed),
-                     **record_indicators(res, actuator)})
+                     **record_indicators(res, actuator, discard=run_in)})
     return rows
 
 
@@ -451,7 +367,7 @@ def run_monte_carlo(rows: Iterable[str], settings: Any, *, seeds: Sequence[int],
                     speeds: Sequence[float] | None = None,
                     source: Mapping[str, Any] | None = None,
                     executor: Executor | None = None, chunk: int = 10,
-                    progress: Any = None) -> list[dict[str, Any]]:
+                    progress: Any = None, run_in: float = 0.0) -> list[dict[str, Any]]:
     """Every row on every seed (and speed): one dict of indicators per record.
 
     Parameters
@@ -473,6 +389,10 @@ def run_monte_carlo(rows: Iterable[str], settings: Any, *, seeds: Sequence[int],
         Seeds per task (>= 1): each task builds its design once.
     progress : Progress, optional
         Advanced once per task.
+    run_in : float
+        Start of every record left out (s), >= 0 (:attr:`MonteCarloSettings.run_in`):
+        each road is ``run_in + settings.duration`` long and the values are
+        those of its last ``settings.duration`` seconds.
 
     Returns
     -------
@@ -489,6 +409,9 @@ def run_monte_carlo(rows: Iterable[str], settings: Any, *, seeds: Sequence[int],
                                   f"{', '.join(STUDY_ROWS)}")
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise SimulationError(f"chunk must be an integer >= 1; got {chunk!r}")
+    if isinstance(run_in, bool) or not isinstance(run_in, (int, float)) or \
+            not 0.0 <= run_in < math.inf:
+        raise SimulationError(f"run_in must be a finite number >= 0 s; got {run_in!r}")
     speeds = [settings.speed] if speeds is None else list(speeds)
     source = dict(source or {})
     seeds = [int(s) for s in seeds]
@@ -497,11 +420,12 @@ def run_monte_carlo(rows: Iterable[str], settings: Any, *, seeds: Sequence[int],
     out: list[list[dict[str, Any]]] = [[] for _ in tasks]
     if executor is None:
         for i, (r, v, s) in enumerate(tasks):
-            out[i] = _chunk_task(r, v, s, settings, source)
+            out[i] = _chunk_task(r, v, s, settings, source, float(run_in))
             if progress is not None:
                 progress.advance(f"Monte Carlo {ROW_LABELS.get(r, r)} at {3.6 * v:g} km/h")
     else:
-        futures = [executor.submit(_chunk_task, r, v, s, settings, source) for r, v, s in tasks]
+        futures = [executor.submit(_chunk_task, r, v, s, settings, source, float(run_in))
+                   for r, v, s in tasks]
         for i, fut in enumerate(futures):
             out[i] = fut.result()
             if progress is not None:
@@ -550,7 +474,8 @@ def summarise(records: Sequence[Mapping[str, Any]], *, confidence: float = 0.95
 
 
 def stationary_indicators(row: str, *, speed: float, road_class: str,
-                          source: Mapping[str, Any] | None = None) -> dict[str, float]:
+                          source: Mapping[str, Any] | None = None,
+                          road_method: str = "filtered-noise") -> dict[str, float]:
     """Stationary RMS of a row's linearised loop on the ideal-force car (Lyapunov).
 
     The row's outer controller at its 1 ms period, linearised at its operating
@@ -570,16 +495,33 @@ def stationary_indicators(row: str, *, speed: float, road_class: str,
         ISO 8608 class.
     source : mapping, optional
         The study's vehicle, actuator and design.
+    road_method : str
+        ``"filtered-noise"`` (default): the white road velocity of (9), the
+        Lyapunov values above (the synthesis's, the H2 front's). ``"spectral"``:
+        the band-limited road the study simulates by default, by the frequency
+        integral of :func:`~suspension_ocp.studies.stationary.band_limited_rms`
+        over the same linearised loop, every quantity as the simulator records it
+        (the tire load with its ``c_t dz_r`` term, finite on this road).
 
     Returns
     -------
     dict
         ``{"rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load",
-        "rms_actuator_force"}`` (SI); the tire load without its ``c_t dz_r`` term.
+        "rms_actuator_force"}`` (SI); under ``"filtered-noise"`` the tire load
+        without its ``c_t dz_r`` term.
     """
+    if road_method not in ("filtered-noise", "spectral"):
+        raise SimulationError(f"road_method must be 'filtered-noise' or 'spectral'; got "
+                              f"{road_method!r}")
     design = build_row(row, ideal_force=True, speed=speed, road_class=road_class,
                        source=source)
-    if row == "passive":
+    if road_method == "spectral":
+        if row == "passive":
+            plant, lin = quarter_car(design.spec.vehicle).linearize(), None
+        else:
+            plant, lin = design.margin_plant, design.margin_controller.linearize()
+        rms = band_limited_rms(plant, lin, roughness=road_class, speed=speed)
+    elif row == "passive":
         sys = quarter_car(design.spec.vehicle).linearize()
         rms = closed_loop_rms(sys, np.zeros((1, sys.n_states)), roughness=road_class,
                               speed=speed)
@@ -624,7 +566,7 @@ def _pm(iv: Interval | None, scale: float = 1.0, digits: int = 4) -> str:
 def monte_carlo_markdown(summary: Mapping[str, Mapping[str, Interval]],
                          stationary: Mapping[str, Mapping[str, float]], *,
                          mc: MonteCarloSettings, speed_kmh: float, road_class: str,
-                         duration: float) -> list[str]:
+                         duration: float, road_method: str = "filtered-noise") -> list[str]:
     """Table 5's Monte Carlo section in Markdown: means, intervals, stationary column.
 
     Parameters
@@ -640,7 +582,9 @@ def monte_carlo_markdown(summary: Mapping[str, Mapping[str, Interval]],
     road_class : str
         ISO 8608 class.
     duration : float
-        Record length (s).
+        Record length (s), after the run-in.
+    road_method : str
+        The records' road, which says how ``stationary`` was computed.
 
     Returns
     -------
@@ -650,11 +594,21 @@ def monte_carlo_markdown(summary: Mapping[str, Mapping[str, Interval]],
     pct = int(round(100 * mc.confidence))
     lines = [f"## Class {road_class} road over {mc.n_seeds} seeds (Monte Carlo)", "",
              f"Mean over seeds {mc.first_seed}..{mc.first_seed + mc.n_seeds - 1} of "
-             f"{duration:g} s records at {speed_kmh:g} km/h, with the {pct} % Student-t "
+             f"{duration:g} s records at {speed_kmh:g} km/h, "
+             + (f"each after a {mc.run_in:g} s run-in left out (a record starts at rest), "
+                if mc.run_in > 0 else "from rest, ")
+             + f"with the {pct} % Student-t "
              "interval of the mean (`mean +/- half-width`). Decline ratios are paired: each "
              "seed against PS on the same road. `stationary` is the linearised outer loop "
-             "on the ideal-force car under a white road velocity (discrete Lyapunov "
-             "equation); its tire load leaves out the `c_t dz_r` term.", "",
+             "on the ideal-force car " + (
+                 "under a white road velocity (discrete Lyapunov equation); its tire load "
+                 "leaves out the `c_t dz_r` term." if road_method == "filtered-noise" else
+                 "under the records' band-limited road, by the frequency integral of its "
+                 "flat road-velocity spectrum over the band (`studies/stationary.py`), every "
+                 "quantity as the records hold it (the tire load with `c_t dz_r`). The "
+                 "records run on the hydraulic cylinder behind its force loop and with the "
+                 "fuzzy gains scheduled, which the linearised ideal-force loop does not see."),
+             "",
              "| control | accel m/s^2 | deflection mm | tire load kN | force RMS kN | "
              "stationary accel / defl mm / tire kN / force kN |",
              "|---|---|---|---|---|---|"]

@@ -30,7 +30,7 @@ from ..plotting import (
     save_figure,
 )
 from ..progress import Progress
-from ..road import bump_road, iso8608_road
+from ..road import DEFAULT_ROAD_DT, DEFAULT_ROAD_METHOD, bump_road, iso8608_road
 from ..sim.simulate import simulate
 from ..version import __version__
 from .design_file import DesignSpec
@@ -87,14 +87,19 @@ class StudySettings:
     seed : int
         Seed of the random road (fixed so results are reproducible).
     road_dt : float
-        Step of the random road (s): the paper's 0.01 s. The simulator
-        interpolates it linearly, so the tire-damping term ``c_t dz_r`` does
-        not depend on the integration step.
+        Step of the random road (s), linearly interpolated by the simulator:
+        :data:`~suspension_ocp.road.DEFAULT_ROAD_DT` (5 ms), where halving it
+        and the plant step moves no Table 5 figure by more than 0.5 %
+        (``docs/convergence.md``); the paper samples (9) at 10 ms.
     road_method : str
-        ``"filtered-noise"``: the paper's (9), white road velocity (its tire
-        load depends on ``road_dt``, ``docs/convergence.md``); ``"spectral"``:
-        the ISO 8608 spectrum inside the paper's band 0.011-2.83 1/m, whose
-        figures converge in the road step (within 0.3 % at 5 ms).
+        ``"spectral"`` (default, :data:`~suspension_ocp.road.DEFAULT_ROAD_METHOD`):
+        the ISO 8608 spectrum (8) inside the paper's band 0.011-2.83 1/m, whose
+        figures converge in the road step. A departure from the printed paper,
+        whose road is ``"filtered-noise"``, the filtered white noise (9): its
+        road velocity is white, so the dynamic tire load (which holds
+        ``c_t dz_r``) grows without bound as the step shrinks and no step is
+        converged (``docs/paper-reading.md``). Pass ``"filtered-noise"`` (with
+        ``road_dt=0.01``) for the paper's reading.
     bump_onset : float
         Time the wheel meets the bump (s): the paper's text places it after 1 s.
     sweep_speeds_kmh : tuple of float
@@ -107,8 +112,8 @@ class StudySettings:
     duration: float = 10.0
     road_class: str = "C"
     seed: int = 2024
-    road_dt: float = 0.01
-    road_method: str = "filtered-noise"
+    road_dt: float = DEFAULT_ROAD_DT
+    road_method: str = DEFAULT_ROAD_METHOD
     bump_onset: float = 1.0
     sweep_speeds_kmh: tuple[float, ...] = (5.0, 15.0, 25.0, 35.0)
     controllers: tuple[str, ...] = ("passive", "lqr", "fpl")
@@ -609,7 +614,8 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral,
         "" if not fast else "**FAST MODE: 2 s records, smoke test only.**",
         "",
         f"Settings: {settings.speed:g} m/s (36 km/h), {settings.duration:g} s records, "
-        f"ISO 8608 class {settings.road_class} road (seed {settings.seed}), 0.11 m x 0.6 m "
+        f"ISO 8608 class {settings.road_class} road (seed {settings.seed}; "
+        f"{_road_words(settings)}), 0.11 m x 0.6 m "
         f"cosine bump met at t = {settings.bump_onset:g} s; controllers: "
         f"{', '.join(LABELS.get(n, n) for n in names)}. Vehicle: {context['vehicle']}. "
         "See `table5.md` for the numbers and `../docs/paper-reading.md` for every place "
@@ -655,6 +661,19 @@ def _write_readme(out: Path, settings, table, sweep, names, fast, unilateral,
               "- `fairness.md`, `fairness_front.png`: force, power, the acceleration-force "
               "front, the equal-force and paper-bounds comparisons."]
     (out / "README.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _road_words(settings: StudySettings) -> str:
+    """How the random road was made, and whether that is the paper's reading."""
+    step = f"sampled every {1e3 * settings.road_dt:g} ms and interpolated linearly"
+    if settings.road_method == "filtered-noise":
+        return (f"the paper's filtered white noise (9), {step}; its road velocity is white, "
+                "so the tire load depends on the road step, `../docs/convergence.md`")
+    return (f"the ISO 8608 spectrum (8) inside the paper's band 0.011-2.83 1/m, {step}: a "
+            "departure from the paper's filtered white noise (9), whose white road velocity "
+            "leaves the tire load unconverged at any step; halving this road step and the "
+            "plant step moves no Table 5 figure by more than 0.5 %, `../docs/convergence.md`; "
+            "`--road-method filtered-noise --road-dt 0.01` gives the paper's reading")
 
 
 def _findings(c: dict, b: dict, names: list[str], context: dict) -> list[str]:
@@ -719,13 +738,21 @@ def _sweep_findings(settings: StudySettings, sweep: dict, names: list[str]) -> l
             parts.append(f"{kmh:g} km/h: " + "/".join(f"{r:.1f}" for r in red))
         lines.append(f"- {LABELS.get(name, name)} reductions (accel/deflection/tire load, %) "
                      f"over speed: {'; '.join(parts)}.")
+    if settings.road_method == "filtered-noise":
+        why = ("in (9) with f0 fixed in hertz the speed only scales the noise, so for one seed "
+               "the road at speed v is the 10 m/s road times sqrt(v / 10), and a linear closed "
+               "loop gives the same ratios to PS at every speed")
+    else:
+        why = ("the road velocity is white inside the band the speed maps the spatial band "
+               "0.011-2.83 1/m to (0.11-28.3 Hz at 36 km/h, 0.015-3.9 Hz at 5 km/h), so a "
+               "linear closed loop gives the same ratios to PS at every speed as long as that "
+               "band covers the body and wheel modes; at low speed its upper edge falls "
+               "below the wheel mode, which then is not excited (under the paper's (9), "
+               "`--road-method filtered-noise`, the road has no upper edge)")
     lines.append(
-        "- The paper reports reductions that grow with speed. Here they are nearly constant, "
-        "and must be: in (9) with f0 fixed in hertz the speed only scales the noise, so for "
-        "one seed the road at speed v is the 10 m/s road times sqrt(v / 10), and a linear "
-        "closed loop gives the same ratios to PS at every speed. Only the nonlinear parts "
-        "(fuzzy gain scheduling, saturation, the orifice flows) move them, by under a "
-        "percentage point here."
+        "- The paper reports reductions that grow with speed. Here they are nearly constant "
+        f"where the physics says they must be: {why}. The nonlinear parts (fuzzy gain "
+        "scheduling, saturation, the orifice flows) move them too."
     )
     return lines
 

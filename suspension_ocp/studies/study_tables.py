@@ -94,6 +94,12 @@ class StudyTables:
     h2 : dict
         ``{row: least RMS accel (m/s^2) or None}``
         (:func:`~suspension_ocp.studies.fairness.h2_least_accel`).
+    road_stationary : dict
+        ``{row: stationary_indicators(..., road_method=<the study's>)}``: the
+        values the records estimate, Table 5's stationary column (``stationary``,
+        the white road's, serves the H2 front and the fairness tables).
+    road_method : str
+        The study's random road.
     """
 
     settings: MonteCarloSettings
@@ -105,6 +111,8 @@ class StudyTables:
     front: dict[str, np.ndarray]
     speed_kmh: float
     h2: dict[str, float | None] = dataclasses.field(default_factory=dict)
+    road_stationary: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
+    road_method: str = "filtered-noise"
 
 
 def table_rows(controllers: Sequence[str]) -> list[str]:
@@ -197,17 +205,22 @@ def run_study_tables(settings: Any, mc: MonteCarloSettings, *, controllers: Sequ
         for r in rows:
             build_row(r, speed=settings.speed, road_class=settings.road_class, source=source)
     records = run_monte_carlo(rows, settings, seeds=mc.seeds, source=source,
-                              executor=executor, chunk=MC_CHUNK, progress=progress)
+                              executor=executor, chunk=MC_CHUNK, progress=progress,
+                              run_in=mc.run_in)
     speed_kmh = round(3.6 * settings.speed, 6)
     summary = summarise(records, confidence=mc.confidence)[speed_kmh]
     stationary = {r: stationary_indicators(r, speed=settings.speed,
                                            road_class=settings.road_class, source=source)
                   for r in rows}
+    road_stationary = stationary if settings.road_method == "filtered-noise" else {
+        r: stationary_indicators(r, speed=settings.speed, road_class=settings.road_class,
+                                 source=source, road_method=settings.road_method)
+        for r in rows}
     sweep_rows = [r for r in ("passive", "lqr", "fpl") if r in rows]
     sweep_records = run_monte_carlo(
         sweep_rows, settings, seeds=list(range(mc.first_seed, mc.first_seed + mc.sweep_seeds)),
         speeds=[v / 3.6 for v in settings.sweep_speeds_kmh], source=source,
-        executor=executor, chunk=mc.sweep_seeds, progress=progress)
+        executor=executor, chunk=mc.sweep_seeds, progress=progress, run_in=mc.run_in)
     cases = [(h, settings.speed) for h in BUMP_HEIGHTS]
     cases += [(0.11, v / 3.6) for v in BUMP_SPEEDS_KMH if abs(v / 3.6 - settings.speed) > 1e-9]
     bump_rows = [r for r in _BUMP_ROWS if r in rows]
@@ -227,7 +240,7 @@ def run_study_tables(settings: Any, mc: MonteCarloSettings, *, controllers: Sequ
     h2 = {r: h2_least_accel(stationary[r], vehicle=vehicle, road_class=settings.road_class,
                             speed=settings.speed) for r in rows if r != "passive"}
     return StudyTables(mc, records, summary, stationary, sweep_records, bump, front, speed_kmh,
-                       h2)
+                       h2, road_stationary, settings.road_method)
 
 
 # ------------------------------------------------------------------- writers
@@ -445,9 +458,10 @@ def write_study_tables(out: str | Path, tables: StudyTables, *, road_class: str,
                [{"label": ROW_LABELS.get(r["row"], r["row"]), **r} for r in tables.bump])
     (out / "fairness.md").write_text("\n".join(_fairness_markdown(tables)), encoding="utf-8")
     _front_figure(out / "fairness_front.png", tables)
-    lines = monte_carlo_markdown(tables.summary, tables.stationary, mc=tables.settings,
-                                 speed_kmh=tables.speed_kmh, road_class=road_class,
-                                 duration=duration)
+    lines = monte_carlo_markdown(tables.summary, tables.road_stationary or tables.stationary,
+                                 mc=tables.settings, speed_kmh=tables.speed_kmh,
+                                 road_class=road_class, duration=duration,
+                                 road_method=tables.road_method)
     return lines + _speed_markdown(tables) + _bump_markdown(tables)
 
 
@@ -483,7 +497,7 @@ def readme_findings(tables: StudyTables) -> list[str]:
     list of str
         Markdown bullet lines.
     """
-    s, st, mc = tables.summary, tables.stationary, tables.settings
+    s, st, mc = tables.summary, tables.road_stationary or tables.stationary, tables.settings
     pct = int(round(100 * mc.confidence))
     lines = [f"- Monte Carlo ({mc.n_seeds} seeds, `table5.md`): reductions against PS with "
              f"{pct} % intervals, and the stationary value of the linearised loop:"]

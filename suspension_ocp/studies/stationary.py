@@ -1,0 +1,113 @@
+"""Stationary RMS of a linear loop on the band-limited ISO 8608 road (the study's default).
+
+The study's random road (:data:`~suspension_ocp.road.DEFAULT_ROAD_METHOD`) is the
+ISO 8608 spectrum (8) with waviness 2 inside the band ``n_lo .. n_hi`` (1/m)
+the paper names: at speed ``v`` its road velocity has the flat one-sided PSD
+``S0 = (2 pi n0)^2 G_q(n0) v`` between ``v n_lo`` and ``v n_hi`` hertz and
+nothing outside. That spectrum is not rational, so no shaping filter and
+Lyapunov equation give the stationary variance exactly; the frequency
+integral does::
+
+    var(z) = integral_{v n_lo}^{v n_hi} |H_z(f)|^2 S0 df
+
+with ``H_z`` the response of output ``z`` to the road velocity (its height
+integrated, :func:`~suspension_ocp.synthesis.closed_loop.road_input_form`).
+For a discrete controller the loop is the simulator's
+(:func:`~suspension_ocp.synthesis.closed_loop.discrete_closed_loop`: the road
+velocity held over each controller period, the command held, the outputs at
+the sampling instants), evaluated at ``z = exp(2 pi i f T)``; the hold of a
+road velocity below 28.3 Hz over 1 ms changes its amplitude by less than
+0.14 %. Unlike the white-road Lyapunov values
+(:func:`~suspension_ocp.synthesis.covariance.controller_rms`), every output
+here is the quantity the simulator records: the dynamic tire load with its
+``c_t dz_r`` term, and the sensors seeing the road velocity, which is finite
+under this road. ``tests/test_stationary.py`` checks the integral against the
+Lyapunov values of the white road as the band widens.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..exceptions import SimulationError
+from ..models.linear import LinearSystem
+from ..road import ISO8608_BAND
+from ..synthesis.closed_loop import discrete_closed_loop, road_input_form
+from ..synthesis.covariance import QUANTITIES, road_velocity_psd
+
+__all__ = ["band_limited_rms", "BAND_FREQUENCIES"]
+
+BAND_FREQUENCIES = 4000
+"""Frequencies of the integral, log-spaced over the band: 16 000 move no value by more
+than 1e-5 relative on the study's designs (``tests/test_stationary.py``)."""
+
+
+def band_limited_rms(plant: LinearSystem, controller: LinearSystem | None, *,
+                     roughness: str | float, speed: float,
+                     band: tuple[float, float] = ISO8608_BAND,
+                     n_frequencies: int = BAND_FREQUENCIES) -> dict[str, float]:
+    """Stationary RMS of the design quantities on the band-limited ISO 8608 road.
+
+    Parameters
+    ----------
+    plant : LinearSystem
+        Continuous linearised plant with the disturbances ``road_height`` and
+        ``road_velocity`` and the outputs of :data:`~suspension_ocp.synthesis.covariance.QUANTITIES`
+        (the ideal-force car, ``Design.margin_plant``).
+    controller : LinearSystem or None
+        Discrete controller from the plant's outputs to its force input
+        (``Controller.linearize()``); None for the passive car (no force).
+    roughness : str or float
+        ISO 8608 class or ``G_q(n0)`` (m^3).
+    speed : float
+        Vehicle speed (m/s), > 0.
+    band : tuple of float
+        Spatial band ``(n_lo, n_hi)`` (1/m), ``0 < n_lo < n_hi``; the paper's
+        0.011 .. 2.83 1/m by default.
+    n_frequencies : int
+        Log-spaced frequencies of the integral (>= 100).
+
+    Returns
+    -------
+    dict
+        ``{quantity: rms}`` for :data:`~suspension_ocp.synthesis.covariance.QUANTITIES`,
+        SI units; the dynamic tire load includes its ``c_t dz_r`` term.
+    """
+    if not isinstance(plant, LinearSystem) or plant.is_discrete:
+        raise SimulationError(f"plant must be a continuous LinearSystem (Design.margin_plant); "
+                              f"got {type(plant).__name__}")
+    try:
+        lo, hi = (float(b) for b in band)
+    except (TypeError, ValueError):
+        raise SimulationError(f"band must be (n_lo, n_hi) in 1/m; got {band!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise SimulationError(f"band must satisfy 0 < n_lo < n_hi (1/m); got {band!r}")
+    if isinstance(n_frequencies, bool) or not isinstance(n_frequencies, int) or \
+            n_frequencies < 100:
+        raise SimulationError(f"n_frequencies must be an integer >= 100; got {n_frequencies!r}")
+    s0 = road_velocity_psd(roughness, speed)
+    sys = road_input_form(plant, "velocity")
+    f = np.geomspace(lo * speed, hi * speed, n_frequencies)
+    if controller is None:
+        A, E, C, F = sys.A, sys.E, sys.C, sys.F
+        points = 2j * math.pi * f
+        names = list(sys.output_names)
+    else:
+        cl = discrete_closed_loop(sys, controller)
+        A, E, C, F = (np.asarray(m) for m in (cl.A, cl.E, cl.C, cl.F))
+        points = np.exp(2j * math.pi * f * cl.period)
+        names = list(cl.output_names)
+    eye = np.eye(A.shape[0])
+    H = np.stack([C @ np.linalg.solve(p * eye - A, E) + F for p in points])[:, :, 0]
+    # trapezoid in ln f: the resonances are resolved at every octave alike
+    var = np.trapezoid(np.abs(H) ** 2 * s0 * f[:, None], np.log(f), axis=0)
+    out = {}
+    for q in QUANTITIES:
+        i = next((k for k, n in enumerate(names) if n.split(" [")[0] == q), None)
+        if i is None:
+            raise SimulationError(f"plant has no output {q!r}; its outputs are "
+                                  f"{', '.join(names)}")
+        out[q] = float(math.sqrt(max(var[i], 0.0)))
+    return out
