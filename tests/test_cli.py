@@ -384,3 +384,35 @@ def test_reproduce_help_states_the_monte_carlo_defaults_it_uses():
     sweep = re.search(r"speed sweep with intervals \(>= 2; default (\d+)", text)
     assert seeds and int(seeds.group(1)) == mc.n_seeds
     assert sweep and int(sweep.group(1)) == mc.sweep_seeds
+
+
+def test_the_cli_road_defaults_are_the_road_package_s():
+    from suspension_ocp import road
+    from suspension_ocp.cli import common
+
+    assert common.DEFAULT_ROAD_METHOD == road.DEFAULT_ROAD_METHOD == "spectral"
+    assert common.DEFAULT_ROAD_DT == road.DEFAULT_ROAD_DT
+    assert set(common.ROAD_METHODS) == set(road.GENERATOR_METHODS)
+
+
+@pytest.mark.parametrize("method", ["spectral", "filtered-noise"])
+def test_an_explicit_road_method_is_honoured(method, capsys):
+    """simulate's RMS equals the library run on the road made by the method asked for."""
+    import numpy as np
+
+    from suspension_ocp.control.passive import passive
+    from suspension_ocp.models.quarter_car import quarter_car
+    from suspension_ocp.road import iso8608_road
+    from suspension_ocp.sim.simulate import simulate
+
+    argv = ["simulate", "--controller", "passive", "--duration", "3", "--seed", "5",
+            "--road-method", method, "--json"]
+    assert main(argv) == 0
+    got = json.loads(capsys.readouterr().out)["rms_body_accel"]
+    plant = quarter_car()
+    ref = {m: simulate(plant, passive(plant), iso8608_road(
+        "C", speed=10.0, duration=3.0, dt=0.005, seed=5, method=m)).metrics["rms_body_accel"]
+        for m in ("spectral", "filtered-noise")}
+    assert got == pytest.approx(ref[method], rel=1e-9)
+    other = next(m for m in ref if m != method)
+    assert not np.isclose(got, ref[other], rtol=1e-3)

@@ -216,3 +216,33 @@ def test_speed_sweep_figure_draws_the_intervals_it_is_given():
     segments = bars[0].errorbar.lines[2][0].get_segments()
     spans = sorted((seg[0][1], seg[1][1]) for seg in segments)
     assert np.allclose(spans, [(1.8, 2.2), (2.6, 3.4)])
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), True, "2"])
+def test_run_in_must_be_a_finite_time(bad):
+    from suspension_ocp.studies.monte_carlo import MonteCarloSettings as MCS
+
+    with pytest.raises(SimulationError, match="run_in"):
+        MCS(run_in=bad)
+
+
+def test_the_run_in_is_left_out_of_every_record():
+    """A record of run_in + duration, its RMS that of its last duration seconds (numpy)."""
+    from suspension_ocp.control.passive import passive
+    from suspension_ocp.sim.simulate import simulate
+    from suspension_ocp.studies.monte_carlo import run_monte_carlo
+    from suspension_ocp.studies.paper import StudySettings
+
+    settings = StudySettings(duration=2.0)
+    (rec,) = run_monte_carlo(["passive"], settings, seeds=[3], run_in=1.5)
+    plant = quarter_car()
+    road = iso8608_road("C", speed=10.0, duration=3.5, dt=settings.road_dt, seed=3,
+                        method=settings.road_method)
+    res = simulate(plant, passive(plant), road)
+    keep = res.time >= 1.5 - 1e-12
+    a = np.asarray(res.signal("body_accel"))[keep]
+    assert res.time[-1] == pytest.approx(3.5, abs=2e-3)  # the last step ends at 3.5 s
+    assert rec["rms_body_accel"] == pytest.approx(float(np.sqrt(np.mean(a * a))), rel=1e-9)
+    assert rec["peak_body_accel"] == pytest.approx(float(np.max(np.abs(a))), rel=1e-12)
+    with pytest.raises(SimulationError, match="run_in"):
+        run_monte_carlo(["passive"], settings, seeds=[3], run_in=-1.0)

@@ -27,7 +27,9 @@ Lyapunov values of the white road as the band widens.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -36,8 +38,12 @@ from ..models.linear import LinearSystem
 from ..road import ISO8608_BAND
 from ..synthesis.closed_loop import discrete_closed_loop, road_input_form
 from ..synthesis.covariance import QUANTITIES, road_velocity_psd
+from .designs import Design, build_design
 
-__all__ = ["band_limited_rms", "BAND_FREQUENCIES"]
+__all__ = ["band_limited_rms", "BAND_FREQUENCIES", "held_fuzzy_gains", "HELD_QUANTISATION"]
+
+HELD_QUANTISATION = 1e-6
+"""Factor on the fuzzy PID's quantisation factors in :func:`held_fuzzy_gains`."""
 
 BAND_FREQUENCIES = 4000
 """Frequencies of the integral, log-spaced over the band: 16 000 move no value by more
@@ -111,3 +117,42 @@ def band_limited_rms(plant: LinearSystem, controller: LinearSystem | None, *,
                                   f"{', '.join(names)}")
         out[q] = float(math.sqrt(max(var[i], 0.0)))
     return out
+
+
+def held_fuzzy_gains(design: Design) -> Design:
+    """The FPL ``design`` with its fuzzy gains held at the operating point.
+
+    The quantisation factors ``k_e``, ``k_ec`` are scaled by
+    :data:`HELD_QUANTISATION`, so the fuzzy inputs stay at zero and the gains are
+    ``K0 + q dK(0, 0)`` at every error: in the time domain the loop its
+    linearisation describes (``Controller.linearize()`` is unchanged, the
+    quantisation factors do not enter it). Saturation and the integral's
+    clamping remain.
+
+    Parameters
+    ----------
+    design : Design
+        An FPL design (``build_design("fpl", ...)``, a study row's).
+
+    Returns
+    -------
+    Design
+        Rebuilt with the same vehicle, actuator, weights, impedance, washout,
+        ideal-force choice and (hydraulic) force-loop gain.
+    """
+    spec = getattr(design, "spec", None)
+    if spec is None or spec.name != "fpl" or spec.position_gains is None:
+        raise SimulationError(f"design must be an FPL design with its position gains; got "
+                              f"{getattr(spec, 'name', type(design).__name__)!r}")
+    g = spec.position_gains
+    held = dataclasses.replace(g, error_quantization=g.error_quantization * HELD_QUANTISATION,
+                               error_rate_quantization=g.error_rate_quantization
+                               * HELD_QUANTISATION)
+    kw: dict[str, Any] = dict(ideal_force=spec.ideal_force, vehicle=spec.vehicle,
+                              actuator=spec.actuator, weights=spec.weights,
+                              impedance=spec.impedance, position_gains=held,
+                              washout_frequency=spec.washout_frequency, speed=spec.speed,
+                              road_class=spec.road_class, tire=spec.tire)
+    if not spec.ideal_force:
+        kw["force_loop_gain"] = spec.force_loop_gain
+    return build_design("fpl", **kw)

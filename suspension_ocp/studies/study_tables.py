@@ -32,7 +32,7 @@ import numpy as np
 
 from ..metrics import decline_ratio
 from ..plotting import save_figure
-from ..road import bump_road
+from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
 from .fairness import acceleration_force_front, h2_least_accel
 from .monte_carlo import (
@@ -49,6 +49,7 @@ from .monte_carlo import (
     t_interval,
     write_monte_carlo_csv,
 )
+from .stationary import band_limited_rms, held_fuzzy_gains
 
 __all__ = ["TABLE_ROWS", "BUMP_HEIGHTS", "BUMP_SPEEDS_KMH", "StudyTables",
            "run_study_tables", "write_study_tables", "table_rows", "sweep_means",
@@ -100,6 +101,8 @@ class StudyTables:
         the white road's, serves the H2 front and the fairness tables).
     road_method : str
         The study's random road.
+    stationary_check : list of dict
+        :func:`stationary_check`'s rows (empty on the paper's road (9)).
     """
 
     settings: MonteCarloSettings
@@ -113,6 +116,7 @@ class StudyTables:
     h2: dict[str, float | None] = dataclasses.field(default_factory=dict)
     road_stationary: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
     road_method: str = "filtered-noise"
+    stationary_check: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
 
 def table_rows(controllers: Sequence[str]) -> list[str]:
@@ -157,7 +161,7 @@ def study_table_steps(settings: Any, mc: MonteCarloSettings, controllers: Sequen
     rows = table_rows(controllers)
     sweep = [r for r in ("passive", "lqr", "fpl") if r in rows]
     return (len(rows) * -(-mc.n_seeds // MC_CHUNK)
-            + len(sweep) * len(settings.sweep_speeds_kmh) + 1)
+            + len(sweep) * len(settings.sweep_speeds_kmh) + 2)
 
 
 def _bump_task(row: str, cases: Sequence[tuple[float, float]], design_speed: float,
@@ -239,8 +243,99 @@ def run_study_tables(settings: Any, mc: MonteCarloSettings, *, controllers: Sequ
                                      speed=settings.speed)
     h2 = {r: h2_least_accel(stationary[r], vehicle=vehicle, road_class=settings.road_class,
                             speed=settings.speed) for r in rows if r != "passive"}
+    check = [] if settings.road_method != "spectral" else stationary_check(
+        [r for r in ("lqr", "fpl", "fpl-tuned") if r in rows], settings, mc, source)
+    if progress is not None:
+        progress.advance("Monte Carlo against the stationary prediction")
     return StudyTables(mc, records, summary, stationary, sweep_records, bump, front, speed_kmh,
-                       h2, road_stationary, settings.road_method)
+                       h2, road_stationary, settings.road_method, check)
+
+
+def stationary_check(rows: Sequence[str], settings: Any, mc: MonteCarloSettings,
+                     source: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Monte Carlo against the stationary prediction, on the ideal-force car.
+
+    Each row's ideal-force design (and, for an FPL, the same design with its
+    fuzzy gains held at the operating point,
+    :func:`~suspension_ocp.studies.stationary.held_fuzzy_gains`) on ``mc.n_seeds``
+    records of the study's band-limited road after the run-in,
+    against :func:`~suspension_ocp.studies.stationary.band_limited_rms` of its
+    linearised loop: whether the mean's interval holds the prediction.
+
+    Parameters
+    ----------
+    rows : sequence of str
+        Study rows with a linear or FPL controller.
+    settings : StudySettings
+        Road class, step, duration, speed (the road ``"spectral"``).
+    mc : MonteCarloSettings
+        Seeds, run-in, confidence.
+    source : mapping, optional
+        The study's vehicle, actuator and design.
+
+    Returns
+    -------
+    list of dict
+        ``{"row", "gains", "indicator", "interval", "predicted"}``.
+    """
+    out = []
+    for row in rows:
+        d = build_row(row, ideal_force=True, speed=settings.speed,
+                      road_class=settings.road_class, source=source)
+        pred = band_limited_rms(d.margin_plant, d.margin_controller.linearize(),
+                                roughness=settings.road_class, speed=settings.speed)
+        cases = [("as designed", d)]
+        if d.spec.name == "fpl":
+            cases.append(("held at the operating point", held_fuzzy_gains(d)))
+        for gains, design in cases:
+            recs = [record_indicators(simulate(design.plant, design.controller, iso8608_road(
+                settings.road_class, speed=settings.speed,
+                duration=mc.run_in + settings.duration, dt=settings.road_dt, seed=seed,
+                method=settings.road_method), dt=design.dt), discard=mc.run_in)
+                for seed in mc.seeds]
+            for k in TABLE_INDICATORS:
+                q = k.removeprefix("rms_")
+                out.append({"row": row, "gains": gains, "indicator": k,
+                            "interval": t_interval([r[k] for r in recs], mc.confidence),
+                            "predicted": pred[q]})
+    return out
+
+
+def _check_markdown(tables: StudyTables) -> list[str]:
+    if not tables.stationary_check:
+        return []
+    mc = tables.settings
+    lines = ["## Monte Carlo against the stationary prediction", "",
+             f"The ideal-force designs on the same {mc.n_seeds} records (after the "
+             f"{mc.run_in:g} s run-in), against the stationary RMS of their linearised loop on "
+             "the same band-limited road. An FPL also with its fuzzy gains held at the "
+             "operating point (quantisation factors a millionth of the design's: the loop the "
+             "linearisation describes). Mean +/- 95 % half-width, and the prediction:", "",
+             "| control | fuzzy gains | accel m/s^2 | deflection mm | tire load kN | "
+             "interval holds the prediction |", "|---|---|---|---|---|---|"]
+    keys = list(dict.fromkeys((c["row"], c["gains"]) for c in tables.stationary_check))
+    for row, gains in keys:
+        cells, held = [], []
+        for c in tables.stationary_check:
+            if (c["row"], c["gains"]) != (row, gains):
+                continue
+            s = {"rms_body_accel": 1.0, "rms_suspension_deflection": 1e3}.get(
+                c["indicator"], 1e-3)
+            iv = c["interval"]
+            cells.append(f"{iv.mean * s:.4g} +/- {iv.half_width * s:.2g} "
+                         f"({c['predicted'] * s:.4g})")
+            held.append("yes" if iv.covers(c["predicted"]) else "no")
+        lines.append(f"| {ROW_LABELS.get(row, row)} | "
+                     f"{gains if row.startswith('fpl') else '-'} | " + " | ".join(cells)
+                     + " | " + " / ".join(held) + " |")
+    missed = sorted({ROW_LABELS.get(c["row"], c["row"]) + f" ({c['gains']})"
+                     for c in tables.stationary_check
+                     if not c["interval"].covers(c["predicted"])})
+    verdict = ("Every interval holds its prediction." if not missed else
+               "Not held for " + ", ".join(missed) + ": with the gains scheduled, an FPL's "
+               "records differ from its linearisation by the fuzzy gain scheduling "
+               "(`../docs/fpl-tuning.md`); held, they estimate it.")
+    return lines + ["", verdict, ""]
 
 
 # ------------------------------------------------------------------- writers
@@ -462,7 +557,8 @@ def write_study_tables(out: str | Path, tables: StudyTables, *, road_class: str,
                                  mc=tables.settings, speed_kmh=tables.speed_kmh,
                                  road_class=road_class, duration=duration,
                                  road_method=tables.road_method)
-    return lines + _speed_markdown(tables) + _bump_markdown(tables)
+    return (lines + _check_markdown(tables) + _speed_markdown(tables)
+            + _bump_markdown(tables))
 
 
 def _speed_markdown(tables: StudyTables) -> list[str]:
