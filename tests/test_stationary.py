@@ -32,6 +32,7 @@ from suspension_ocp.studies.monte_carlo import (
     t_interval,
 )
 from suspension_ocp.studies.stationary import band_limited_rms, held_fuzzy_gains
+from suspension_ocp.studies.study_tables import rms_interval
 from suspension_ocp.synthesis.covariance import closed_loop_rms, controller_rms
 
 WIDE = (1e-5, 40.0)  # 1/m: 1e-4 .. 400 Hz at 10 m/s, inside the 1 ms loop's Nyquist
@@ -107,9 +108,12 @@ def _records(design, seeds, run_in):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("row", ["lqr", "fpl", "fpl-tuned"])
+@pytest.mark.parametrize("row", ["passive", "lqr", "fpl", "fpl-tuned"])
 def test_the_monte_carlo_with_its_run_in_contains_the_stationary_prediction(row):
     """100 records of 10 s after the study's 2 s run-in, spectral road at 5 ms.
+
+    The pooled RMS (``rms_interval``: the root of the mean of the mean squares, which
+    estimates the stationary RMS without the Jensen bias of a mean of RMS values).
 
     The LQR is linear as simulated; the FPLs are simulated with their fuzzy gains held
     at the operating point (``held_fuzzy_gains``: quantisation factors a millionth of the
@@ -120,6 +124,15 @@ def test_the_monte_carlo_with_its_run_in_contains_the_stationary_prediction(row)
     +/-1.5 % interval: the fuzzy scheduling's effect, ``docs/fpl-tuning.md``.)
     """
     run_in = MonteCarloSettings().run_in
+    if row == "passive":
+        design = build_row(row, ideal_force=True)
+        lin = quarter_car(design.spec.vehicle).linearize()
+        predicted = band_limited_rms(lin, None, roughness="C", speed=10.0)
+        recs = _records(design, range(1000, 1100), run_in)
+        for q in ("body_accel", "suspension_deflection", "dynamic_tire_load"):
+            iv = rms_interval([r[f"rms_{q}"] for r in recs])
+            assert iv.covers(predicted[q]), (row, q, iv, predicted[q])
+        return
     if row == "lqr":
         design = ref = build_row(row, ideal_force=True)
     else:
@@ -133,8 +146,20 @@ def test_the_monte_carlo_with_its_run_in_contains_the_stationary_prediction(row)
         assert held[q] == pytest.approx(predicted[q], rel=1e-9), q
     recs = _records(design, range(1000, 1100), run_in)
     for q in ("body_accel", "suspension_deflection", "dynamic_tire_load"):
-        iv = t_interval([r[f"rms_{q}"] for r in recs])
+        iv = rms_interval([r[f"rms_{q}"] for r in recs])
         assert iv.covers(predicted[q]), (row, q, iv, predicted[q])
+
+
+def test_the_pooled_rms_interval_is_the_mean_square_s_mapped():
+    """sqrt of the mean square, half-width by the delta method: checked with scipy."""
+    from scipy import stats
+
+    x = np.array([1.0, 2.0, 2.5, 3.0])
+    iv = rms_interval(x)
+    ms = x ** 2
+    half = stats.t.ppf(0.975, 3) * ms.std(ddof=1) / 2.0
+    assert iv.mean == pytest.approx(math.sqrt(ms.mean()))
+    assert iv.half_width == pytest.approx(half / (2 * math.sqrt(ms.mean())))
 
 
 @pytest.mark.slow

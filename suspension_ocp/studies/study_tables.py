@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..metrics import decline_ratio
+from ..models.quarter_car import quarter_car
 from ..plotting import save_figure
 from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
@@ -39,6 +40,7 @@ from .monte_carlo import (
     ROW_LABELS,
     STUDY_ROWS,
     TABLE_INDICATORS,
+    Interval,
     MonteCarloSettings,
     build_row,
     monte_carlo_markdown,
@@ -53,7 +55,8 @@ from .stationary import band_limited_rms, held_fuzzy_gains
 
 __all__ = ["TABLE_ROWS", "BUMP_HEIGHTS", "BUMP_SPEEDS_KMH", "StudyTables",
            "run_study_tables", "write_study_tables", "table_rows", "sweep_means",
-           "study_table_steps", "MC_CHUNK", "readme_findings"]
+           "study_table_steps", "MC_CHUNK", "readme_findings", "stationary_check",
+           "rms_interval"]
 
 MC_CHUNK = 16
 """Seeds per Monte Carlo task (each task builds its design once)."""
@@ -244,11 +247,39 @@ def run_study_tables(settings: Any, mc: MonteCarloSettings, *, controllers: Sequ
     h2 = {r: h2_least_accel(stationary[r], vehicle=vehicle, road_class=settings.road_class,
                             speed=settings.speed) for r in rows if r != "passive"}
     check = [] if settings.road_method != "spectral" else stationary_check(
-        [r for r in ("lqr", "fpl", "fpl-tuned") if r in rows], settings, mc, source)
+        [r for r in ("passive", "lqr", "fpl", "fpl-tuned") if r in rows], settings, mc,
+        source)
     if progress is not None:
         progress.advance("Monte Carlo against the stationary prediction")
     return StudyTables(mc, records, summary, stationary, sweep_records, bump, front, speed_kmh,
                        h2, road_stationary, settings.road_method, check)
+
+
+def rms_interval(rms: Sequence[float], confidence: float = 0.95) -> Interval:
+    """The RMS of pooled records, ``sqrt(mean(rms^2))``, with its interval.
+
+    The mean of the records' mean squares estimates the stationary variance without
+    bias (after the run-in); the mean of their RMS values sits below the stationary
+    RMS by about ``CV^2 / 8`` of the mean squares' coefficient of variation ``CV``
+    (Jensen: about 2 % for 10 s passive records, whose mean square scatters by
+    40 %). The half-width is the mean square's mapped by the square root's
+    derivative, ``h / (2 sqrt(m))`` (delta method).
+
+    Parameters
+    ----------
+    rms : sequence of float
+        Per-record RMS values.
+    confidence : float
+        Confidence level.
+
+    Returns
+    -------
+    Interval
+        On the RMS scale (``std`` that of the mean squares mapped the same way).
+    """
+    ms = t_interval(np.square(np.asarray(rms, dtype=float)), confidence)
+    root = float(np.sqrt(ms.mean))
+    return Interval(root, ms.half_width / (2 * root), ms.n, ms.std / (2 * root), ms.confidence)
 
 
 def stationary_check(rows: Sequence[str], settings: Any, mc: MonteCarloSettings,
@@ -282,8 +313,12 @@ def stationary_check(rows: Sequence[str], settings: Any, mc: MonteCarloSettings,
     for row in rows:
         d = build_row(row, ideal_force=True, speed=settings.speed,
                       road_class=settings.road_class, source=source)
-        pred = band_limited_rms(d.margin_plant, d.margin_controller.linearize(),
-                                roughness=settings.road_class, speed=settings.speed)
+        if row == "passive":
+            pred = band_limited_rms(quarter_car(d.spec.vehicle).linearize(), None,
+                                    roughness=settings.road_class, speed=settings.speed)
+        else:
+            pred = band_limited_rms(d.margin_plant, d.margin_controller.linearize(),
+                                    roughness=settings.road_class, speed=settings.speed)
         cases = [("as designed", d)]
         if d.spec.name == "fpl":
             cases.append(("held at the operating point", held_fuzzy_gains(d)))
@@ -296,7 +331,7 @@ def stationary_check(rows: Sequence[str], settings: Any, mc: MonteCarloSettings,
             for k in TABLE_INDICATORS:
                 q = k.removeprefix("rms_")
                 out.append({"row": row, "gains": gains, "indicator": k,
-                            "interval": t_interval([r[k] for r in recs], mc.confidence),
+                            "interval": rms_interval([r[k] for r in recs], mc.confidence),
                             "predicted": pred[q]})
     return out
 
@@ -310,7 +345,9 @@ def _check_markdown(tables: StudyTables) -> list[str]:
              f"{mc.run_in:g} s run-in), against the stationary RMS of their linearised loop on "
              "the same band-limited road. An FPL also with its fuzzy gains held at the "
              "operating point (quantisation factors a millionth of the design's: the loop the "
-             "linearisation describes). Mean +/- 95 % half-width, and the prediction:", "",
+             "linearisation describes). The RMS of the pooled records, `sqrt(mean of the mean "
+             "squares)`, which estimates the stationary RMS without the Jensen bias of a mean "
+             "of RMS values, +/- its 95 % half-width, and (the prediction):", "",
              "| control | fuzzy gains | accel m/s^2 | deflection mm | tire load kN | "
              "interval holds the prediction |", "|---|---|---|---|---|---|"]
     keys = list(dict.fromkeys((c["row"], c["gains"]) for c in tables.stationary_check))
