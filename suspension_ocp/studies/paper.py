@@ -745,14 +745,14 @@ def _sweep_findings(settings: StudySettings, sweep: dict, names: list[str]) -> l
     else:
         why = ("the road velocity is white inside the band the speed maps the spatial band "
                "0.011-2.83 1/m to (0.11-28.3 Hz at 36 km/h, 0.015-3.9 Hz at 5 km/h), so a "
-               "linear closed loop gives the same ratios to PS at every speed as long as that "
-               "band covers the body and wheel modes; at low speed its upper edge falls "
-               "below the wheel mode, which then is not excited (under the paper's (9), "
-               "`--road-method filtered-noise`, the road has no upper edge)")
+               "linear closed loop gives the same ratios to PS at every speed where that band "
+               "covers the body and wheel modes; at 5 km/h its upper edge lies below the wheel "
+               "mode, which the road then does not excite (the paper's (9), "
+               "`--road-method filtered-noise`, has no upper edge)")
     lines.append(
-        "- The paper reports reductions that grow with speed. Here they are nearly constant "
-        f"where the physics says they must be: {why}. The nonlinear parts (fuzzy gain "
-        "scheduling, saturation, the orifice flows) move them too."
+        "- The paper reports reductions that grow with speed. The physics here: "
+        f"{why}. The nonlinear parts (fuzzy gain scheduling, saturation, the orifice flows) "
+        "move the ratios too."
     )
     return lines
 
