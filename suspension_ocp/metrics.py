@@ -76,8 +76,15 @@ def rms(x: Any) -> float:
     SimulationError
         If ``x`` is empty or holds NaN or inf.
     """
-    arr = _series("series", x)
-    return float(np.sqrt(np.mean(arr**2)))
+    return _rms(_series("series", x))
+
+
+def _rms(arr: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(arr * arr)))
+
+
+def _peak(arr: np.ndarray) -> float:
+    return float(np.max(np.abs(arr)))
 
 
 def peak(x: Any) -> float:
@@ -98,7 +105,7 @@ def peak(x: Any) -> float:
     SimulationError
         If ``x`` is empty or holds NaN or inf.
     """
-    return float(np.max(np.abs(_series("series", x))))
+    return _peak(_series("series", x))
 
 
 def suspension_metrics(
@@ -153,14 +160,15 @@ def suspension_metrics(
     if not (acc.size == defl.size == fdl.size):
         raise SimulationError("body_accel, suspension_deflection and dynamic_tire_load "
                               "must have the same length")
-    max_travel = peak(defl)
+    # the series are checked above; rms and peak would check each again
+    max_travel = _peak(defl)
     out: dict[str, float | bool] = {
-        "rms_body_accel": rms(acc),
-        "rms_suspension_deflection": rms(defl),
-        "rms_dynamic_tire_load": rms(fdl),
-        "peak_body_accel": peak(acc),
+        "rms_body_accel": _rms(acc),
+        "rms_suspension_deflection": _rms(defl),
+        "rms_dynamic_tire_load": _rms(fdl),
+        "peak_body_accel": _peak(acc),
         "peak_suspension_deflection": max_travel,
-        "peak_dynamic_tire_load": peak(fdl),
+        "peak_dynamic_tire_load": _peak(fdl),
         "max_travel": max_travel,
         "travel_ok": bool(max_travel <= travel_limit),
         # >=: a unilateral tire in the air has F_dl equal to the static load exactly.
@@ -177,9 +185,9 @@ def suspension_metrics(
         if dt is not None:
             out["actuator_saturation_time"] = float(np.sum(flags) * dt)
     if bump_stop_force is not None:
-        out["peak_bump_stop_force"] = peak(_series("bump_stop_force", bump_stop_force))
+        out["peak_bump_stop_force"] = _peak(_series("bump_stop_force", bump_stop_force))
     if end_stop_force is not None:
-        out["peak_end_stop_force"] = peak(_series("end_stop_force", end_stop_force))
+        out["peak_end_stop_force"] = _peak(_series("end_stop_force", end_stop_force))
     return out
 
 

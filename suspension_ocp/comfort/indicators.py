@@ -111,8 +111,12 @@ def running_rms(aw: Any, dt: float, *, tau: float = RUNNING_RMS_TIME) -> np.ndar
     aw = _series("aw", aw)
     dt = check_number("dt", dt, "s", error=SimulationError)
     tau = check_number("tau", tau, "s", error=SimulationError)
-    n = _duration_check(aw, dt, tau)
-    csum = np.concatenate([[0.0], np.cumsum(aw**2)])
+    return _running_rms(aw * aw, _duration_check(aw, dt, tau))
+
+
+def _running_rms(aw2: np.ndarray, n: int) -> np.ndarray:
+    """The running RMS of a checked series from its squares ``aw2``, ``n`` samples a window."""
+    csum = np.concatenate([[0.0], np.cumsum(aw2)])
     # a difference of cumulative sums can come out a few ulp below 0
     return np.sqrt(np.maximum(csum[n:] - csum[:-n], 0.0) / n)
 
@@ -154,7 +158,13 @@ def vibration_dose_value(aw: Any, dt: float) -> float:
     """
     aw = _series("aw", aw)
     dt = check_number("dt", dt, "s", error=SimulationError)
-    return float(np.sum(aw**4) * dt) ** 0.25
+    return _vdv(aw * aw, dt)
+
+
+def _vdv(aw2: np.ndarray, dt: float) -> float:
+    # (a^2)^2, not a**4: numpy's power takes pow() per sample for an exponent of 4,
+    # twenty times the cost of a product (the two differ by an ulp a sample)
+    return float(np.sum(aw2 * aw2) * dt) ** 0.25
 
 
 def crest_factor(aw: Any) -> float:
@@ -247,11 +257,15 @@ def weighted_comfort_metrics(aw: Any, dt: float) -> ComfortMetrics:
     """
     aw = _series("aw", aw)
     dt = check_number("dt", dt, "s", error=SimulationError)
+    # the series checked once and squared once for the four indicators (each public
+    # function above checks its own input again)
+    aw2 = aw * aw
+    rms = float(np.sqrt(np.mean(aw2)))
     return ComfortMetrics(
-        rms=float(np.sqrt(np.mean(aw**2))),
-        mtvv=mtvv(aw, dt),
-        vdv=vibration_dose_value(aw, dt),
-        crest_factor=crest_factor(aw),
+        rms=rms,
+        mtvv=float(np.max(_running_rms(aw2, _duration_check(aw, dt, RUNNING_RMS_TIME)))),
+        vdv=_vdv(aw2, dt),
+        crest_factor=float(np.max(np.abs(aw))) / rms if rms > 0 else 0.0,
         duration=aw.size * dt,
     )
 

@@ -228,6 +228,11 @@ def _first_non_finite(kind: str, names: Sequence[str], data: np.ndarray,
                       time: np.ndarray) -> Violation | None:
     if data.size == 0:
         return None
+    # A sum is finite if every term is (a NaN or inf term makes it NaN or inf; only an
+    # overflow of finite terms also does, and then the exact search below decides):
+    # one pass without temporaries, a tenth of the cost of that search.
+    if np.isfinite(np.sum(data)):
+        return None
     bad = ~np.isfinite(data)
     rows = bad.any(axis=1)
     if not rows.any():
@@ -242,11 +247,22 @@ def _first_out_of_bounds(names: Sequence[str], data: np.ndarray, time: np.ndarra
                          bounds: dict[str, tuple[float, float, str]],
                          estimates: bool = False) -> Violation | None:
     found: list[Violation] = []
+    checked = []
     for j, name in enumerate(plain_labels(names)):
         key = name.rsplit("x_hat.", 1)[1] if estimates and "x_hat." in name else (
             None if estimates else name)
-        if key not in bounds:
-            continue
+        if key in bounds:
+            checked.append((j, key))
+    if not checked:
+        return None
+    # The bounded columns at once, one pass over a contiguous copy (a column of the
+    # C-ordered record is strided); only when one is out is it searched column by column.
+    cols = [j for j, _ in checked]
+    block = data[:, cols]
+    if not ((block < np.array([bounds[k][0] for _, k in checked])).any()
+            or (block > np.array([bounds[k][1] for _, k in checked])).any()):
+        return None
+    for j, key in checked:
         low, high, cause = bounds[key]
         col = data[:, j]
         out = (col < low) | (col > high)

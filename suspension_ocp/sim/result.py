@@ -172,7 +172,7 @@ class SimulationResult:
         mask = slice(None) if window is None else self._window_mask(window)
         m = self.metadata
         sat = self._saturation()
-        accel = self.signal("body_accel")
+        accel = np.ascontiguousarray(self.signal("body_accel"))  # read twice below
         stops = {k: self.signal(k)[mask] if self.has_signal(k) else None
                  for k in ("bump_stop_force", "end_stop_force")}
         # the interval of the samples kept (store_every plant steps; older results: dt_s)

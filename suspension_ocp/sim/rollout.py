@@ -21,8 +21,9 @@ Both run the same operations in the same order (the C is built with ``-O2``,
 no fast-math), so they agree to rounding, and a batch of roads equals each
 road run alone to the last bit: it is the same engine.
 
-:func:`run_record` drives an engine over a record in chunks of
-:data:`CHUNK_PERIODS` frames and keeps every ``store_every``-th plant step
+:func:`run_record` drives an engine over a record (the compiled one keeping every
+plant step in one call, otherwise in chunks of :data:`CHUNK_PERIODS` frames)
+and keeps every ``store_every``-th plant step
 (the commands and aux held over their tick); :func:`record_bytes` estimates
 the memory of a run before anything is allocated and :func:`check_memory`
 refuses a run that would not fit.
@@ -60,7 +61,8 @@ __all__ = [
 ]
 
 CHUNK_PERIODS = 1000
-"""Frames per call of the engine in :func:`run_record` (bounds its scratch memory)."""
+"""Frames per call of the engine in :func:`run_record` when it keeps every k-th step
+(bounds its scratch memory) or interprets (the ``mapaccum`` length)."""
 
 LOOP_SOURCE = r"""
 #include <math.h>
@@ -168,8 +170,10 @@ class RecordSignals(NamedTuple):
     """Wall time of the engine calls (s)."""
 
 
-def _pointer(a: np.ndarray) -> Any:
-    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+def _pointer(a: np.ndarray) -> int:
+    # the address as a plain int (argtypes c_void_p): ``ctypes.data_as`` costs about
+    # 10 us a call, as much as 300 frames of the loop
+    return a.ctypes.data
 
 
 class LoopEngine:
@@ -200,7 +204,7 @@ class LoopEngine:
         if library is not None:
             c = library.suspension_ocp_rollout
             c.restype = ctypes.c_longlong
-            c.argtypes = [ctypes.c_longlong] + [ctypes.POINTER(ctypes.c_double)] * 10
+            c.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 10
             self._c = c
 
     def run(self, n: int, xp: np.ndarray, xc: np.ndarray, up: np.ndarray, z: np.ndarray,
@@ -449,8 +453,12 @@ def run_record(engine: LoopEngine, start: tuple[Any, Any, Any], segments: np.nda
     segments = np.ascontiguousarray(segments, dtype=float)
     reference = np.ascontiguousarray(reference, dtype=float)
     noise = np.ascontiguousarray(noise, dtype=float)
-    chunk = min(CHUNK_PERIODS, n_ctrl)
     every = store_every == 1
+    # The compiled engine writes a whole record straight into the run's arrays in one
+    # call (chunks would only add calls: the state is carried in place either way, so
+    # the result is the same to the bit); the interpreted one builds a mapaccum of the
+    # chunk's length, and store_every > 1 keeps one chunk's scratch.
+    chunk = n_ctrl if every and engine.compiled else min(CHUNK_PERIODS, n_ctrl)
     # store_every = 1: the engine writes straight into the run's arrays; else into
     # one chunk's scratch, from which the kept rows are copied
     rows = np.arange(0, n_plant, store_every)

@@ -294,7 +294,7 @@ class _RoadOnGrid(NamedTuple):
     height: np.ndarray
     """(n_plant + 1,) road height ``z_r`` at the grid (m)."""
     segments: np.ndarray
-    """(2, n_plant) ``z_r`` at each plant step start (m) and ``dz_r`` over the step (m/s)."""
+    """(n_plant, 2) ``z_r`` at each plant step start (m) and ``dz_r`` over the step (m/s)."""
     n_ctrl: int
     """Controller periods of the run; ``n_plant = n_ctrl * n_sub``."""
 
@@ -413,7 +413,8 @@ def _sample_road(road: Any, dt: float, period: float, n_sub: int,
     n_ctrl = _record_periods(road, period, duration)
     t_grid = np.arange(n_ctrl * n_sub + 1) * dt
     z = np.interp(t_grid, road.time, road.height)
-    return _RoadOnGrid(t_grid, z, np.vstack([z[:-1], np.diff(z) / dt]), n_ctrl)
+    # (n_plant, 2), C-ordered: the loop's layout, so it is passed without a copy
+    return _RoadOnGrid(t_grid, z, np.column_stack([z[:-1], np.diff(z) / dt]), n_ctrl)
 
 
 def _initial_state(plant: Plant, x0: Any) -> np.ndarray:
@@ -466,6 +467,8 @@ def _run_noise(plant: Plant, sensor_noise: Mapping[str, float] | None,
     :data:`BLOCK_PERIODS` frames and cut, so a seed gives the noise it gave when
     the run was evaluated block by block.
     """
+    if not sensor_noise:  # no draw: zeros in the loop's layout (a transposed copy costs 1 ms)
+        return np.zeros((n_ctrl * ticks, len(plant.output_names)))
     block = min(BLOCK_PERIODS, n_ctrl)
     padded = math.ceil(n_ctrl / block) * block * ticks
     return _noise_matrix(plant, sensor_noise, rng, padded)[:, :n_ctrl * ticks].T
@@ -684,7 +687,7 @@ def simulate(
     R = _reference_matrix(controller, reference, grid.n_ctrl)
     noise = _run_noise(plant, sensor_noise, rng, grid.n_ctrl, controller.ticks)
     engine = loop_engine(plant, controller, dt, n_sub, compile=compile, integrator=used)
-    signals = run_record(engine, (xp0, controller.x0, plant.u_eq), grid.segments.T, R.T,
+    signals = run_record(engine, (xp0, controller.x0, plant.u_eq), grid.segments, R.T,
                          noise, grid.n_ctrl, store_every)
     if signals.failed_at is not None:
         raise _failure(signals.failed_at, dt, used)
