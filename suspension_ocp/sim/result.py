@@ -102,13 +102,38 @@ class SimulationResult:
         """
         if strip_unit(name) == "road_height":
             return self.road_height
+        found = self._locate(name)
+        if found is None:
+            raise SimulationError(
+                f"unknown signal {name!r}; available: {', '.join(plain_labels(self.labels))}"
+            )
+        return found[0][:, found[1]]
+
+    def _locate(self, name: str) -> tuple[np.ndarray, int] | None:
+        """``(array, column)`` of the signal ``name`` (not the road), or None."""
         for _, names, data in self._groups():
             for i, label in enumerate(names):
                 if name == label or name == strip_unit(label):
-                    return data[:, i]
-        raise SimulationError(
-            f"unknown signal {name!r}; available: {', '.join(plain_labels(self.labels))}"
-        )
+                    return data, i
+        return None
+
+    def _columns(self, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+        """Contiguous copies of the signals ``names`` that exist, by name.
+
+        The columns of one array are gathered in one pass over its rows: a column
+        of the C-ordered record is strided, and copying each alone reads the whole
+        array once per column.
+        """
+        where: dict[int, tuple[np.ndarray, list[tuple[str, int]]]] = {}
+        for name in names:
+            found = self._locate(name)
+            if found is not None:
+                where.setdefault(id(found[0]), (found[0], []))[1].append((name, found[1]))
+        out: dict[str, np.ndarray] = {}
+        for data, cols in where.values():
+            block = np.ascontiguousarray(data[:, [i for _, i in cols]].T)
+            out.update((name, block[k]) for k, (name, _) in enumerate(cols))
+        return out
 
     def has_signal(self, name: str) -> bool:
         """True if :meth:`signal` knows ``name``.
@@ -172,18 +197,25 @@ class SimulationResult:
         mask = slice(None) if window is None else self._window_mask(window)
         m = self.metadata
         sat = self._saturation()
-        accel = np.ascontiguousarray(self.signal("body_accel"))  # read twice below
-        stops = {k: self.signal(k)[mask] if self.has_signal(k) else None
+        force = ("total_actuator_force" if self.has_signal("total_actuator_force")
+                 else "actuator_force")  # as actuator_force()
+        col = self._columns(("body_accel", "suspension_deflection", "dynamic_tire_load",
+                             force, "bump_stop_force", "end_stop_force"))
+        for name in ("body_accel", "suspension_deflection", "dynamic_tire_load", force):
+            if name not in col:
+                self.signal(name)  # raises, naming the signals there are
+        accel = col["body_accel"]
+        stops = {k: col[k][mask] if k in col else None
                  for k in ("bump_stop_force", "end_stop_force")}
         # the interval of the samples kept (store_every plant steps; older results: dt_s)
         sample_dt = m.get("output_dt_s", m["dt_s"])
         return suspension_metrics(
             body_accel=accel[mask],
-            suspension_deflection=self.signal("suspension_deflection")[mask],
-            dynamic_tire_load=self.signal("dynamic_tire_load")[mask],
+            suspension_deflection=col["suspension_deflection"][mask],
+            dynamic_tire_load=col["dynamic_tire_load"][mask],
             travel_limit=m["travel_limit_m"],
             static_wheel_load=m["static_wheel_load_N"],
-            actuator_force=self.actuator_force()[mask],
+            actuator_force=col[force][mask],
             saturated=np.zeros(self.time.size)[mask] if sat is None else sat[mask],
             dt=sample_dt,
             **stops,
