@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy import stats
 
 from suspension_ocp.exceptions import SimulationError
 from suspension_ocp.models.hydraulic.params import ActuatorParams
+from suspension_ocp.models.hydraulic.smoothing import signed_sqrt, smooth_ramp
 from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.params import VehicleParams
 from suspension_ocp.road import iso8608_road
@@ -139,6 +141,33 @@ def test_hydraulic_power_is_supply_pressure_times_the_orifice_flow():
     p2 = 0.7 * a.supply_pressure
     want2 = a.supply_pressure * a.valve_flow_constant * x * math.sqrt(a.supply_pressure - p2)
     assert hydraulic_power(_Record(-x, 0.0, p2), a) == pytest.approx(want2, rel=1e-9)
+
+
+class _Series(_Record):
+    """A stand-in result with given series."""
+
+    def __init__(self, x: np.ndarray, p1: np.ndarray, p2: np.ndarray):
+        self._s = {"spool_position": x, "chamber_pressure_1": p1, "chamber_pressure_2": p2}
+
+
+def test_hydraulic_power_equals_the_model_blends_inside_and_outside_their_bands():
+    # The power evaluates the valve law on numpy arrays; the model's CasADi blends
+    # (models/hydraulic/smoothing.py) are the definition it must reproduce, across the
+    # underlap band, the laminar core of the orifice and both sides of each.
+    a = ActuatorParams.paper()
+    rng = np.random.default_rng(7)
+    n = 4000
+    w, t, ps = a.spool_underlap, a.orifice_transition_pressure, a.supply_pressure
+    x = np.concatenate([rng.uniform(-3 * w, 3 * w, n), [w, -w, 0.0]])
+    p1 = ps - np.concatenate([rng.uniform(-3 * t, 3 * t, n // 2),
+                              rng.uniform(-0.2 * ps, ps, n - n // 2), [t, -t, 0.0]])
+    p2 = ps - np.concatenate([rng.uniform(-0.2 * ps, ps, n - n // 2),
+                              rng.uniform(-3 * t, 3 * t, n // 2), [-t, t, 0.0]])
+    X, P1, P2 = (ca.DM(v) for v in (x, p1, p2))
+    q = a.valve_flow_constant * (smooth_ramp(X, w) * signed_sqrt(ps - P1, t)
+                                 + smooth_ramp(-X, w) * signed_sqrt(ps - P2, t))
+    want = ps * float(np.mean(np.asarray(q).ravel()))
+    assert hydraulic_power(_Series(x, p1, p2), a) == pytest.approx(want, rel=1e-13)
 
 
 def test_weights_at_force_finds_the_closed_form_scale():
