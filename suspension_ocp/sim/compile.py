@@ -27,6 +27,9 @@ otherwise uses CasADi's virtual machine with a one-line note. The first
 compilation of a Function says so on stderr; flags are :data:`COMPILE_FLAGS`
 (``-O2``: the generated code gives the virtual machine's results to the
 last bit, which ``-ffast-math`` or ``-march=native`` would not).
+:func:`compiled_library` (a Function and a hand-written C driver as one
+library) keys its library by CasADi's serialisation of the Function instead
+of the generated source, so a cached library is found without generating C.
 """
 
 from __future__ import annotations
@@ -430,15 +433,19 @@ def compiled_library(fun: ca.Function, driver: str, *,
         compiled_function(fun, compile=compile)  # raises for True, notes once for "auto"
         return None
     folder = cache_dir()
-    source = _source(fun) + "\n" + driver
-    key = _key(source, compiler)
+    # Keyed by CasADi's serialisation of the Function, which determines its generated
+    # C (the CasADi version is in the key): a fifth of the cost of generating the C,
+    # which a fresh process finding its library in the cache then never does (200 ms
+    # a closed-loop step).
+    key = _key(fun.serialize() + "\n" + driver, compiler)
     with _lock:
         hit = _libraries.get(key)
         if hit is not None:
             return hit
         lib = folder / f"{fun.name()}-loop-{key}.so"
         if not _trusted(lib):
-            _build(source, compiler, folder, lib, f"{fun.name()} (whole-record loop)")
+            _build(_source(fun) + "\n" + driver, compiler, folder, lib,
+                   f"{fun.name()} (whole-record loop)")
         try:
             loaded = ctypes.CDLL(str(lib))
         except OSError as exc:
