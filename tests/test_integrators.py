@@ -316,3 +316,38 @@ def test_piecewise_exact_steps_follow_the_stiff_step_in_the_bump_stop():
     # second order in the stop (the exact steps outside add nothing): halving the step
     # divides the error by about 4
     assert 3.0 < errors[0] / errors[1] < 5.0
+
+
+@pytest.mark.parametrize("h", [2.5e-4, 1e-3])
+def test_ros2_step_on_the_hydraulic_plant_equals_the_formula_with_a_dense_numpy_solve(
+        hplant, h):
+    # The step factors I - gamma h A by a sparse LU without pivot search; the
+    # reference is the ROS2 formula of Verwer et al. (1999) written here with the
+    # plant's Jacobian as numbers and numpy's pivoted dense solve, in SI units.
+    rng = np.random.default_rng(3)
+    x_sym, u_sym, w_sym = (ca.SX.sym(n, k) for n, k in (
+        ("x", hplant.n_states), ("u", hplant.n_inputs), ("w", 2)))
+    f_sym = hplant.dynamics(x_sym, u_sym, w_sym)
+    parts = ca.Function("parts", [x_sym, u_sym, w_sym],
+                        [ca.jacobian(f_sym, x_sym), ca.jacobian(f_sym, w_sym[0])])
+    step = plant_step(hplant, h, "ros2")
+    scale = np.asarray(hplant.state_scale, float)
+    g = ROS2_GAMMA
+    for _ in range(5):
+        x = np.asarray(hplant.x_eq, float) + 0.05 * scale * rng.standard_normal(scale.size)
+        u = np.asarray(hplant.u_eq, float) + 0.1 * rng.standard_normal(hplant.n_inputs)
+        z0, dz = 0.01 * rng.standard_normal(), 0.3 * rng.standard_normal()
+
+        def f(xx, s, u=u, z0=z0, dz=dz):
+            return np.array(hplant.dynamics(xx, u, [z0 + s * dz, dz])).ravel()
+
+        A, fz = (np.array(m) for m in parts(x, u, [z0, dz]))
+        M = np.eye(scale.size) - g * h * A
+        road = g * h * fz.ravel() * dz
+        k1 = np.linalg.solve(M, f(x, 0.0) + road)
+        k2 = np.linalg.solve(M, f(x + h * k1, h) - 2.0 * k1 - road)
+        want = x + h * (1.5 * k1 + 0.5 * k2)
+        got = np.array(step(x, u, [z0, dz])).ravel()
+        # in each state's own scale: the solve's rounding, far below the step's change
+        assert np.max(np.abs(want - x) / scale) > 1e-6
+        np.testing.assert_allclose(got / scale, want / scale, rtol=0.0, atol=1e-10)

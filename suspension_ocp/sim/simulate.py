@@ -128,11 +128,15 @@ def _plant_steps(plant: Plant, stepper: PlantStepper, x: Any, u: Any, Z: Any,
     """The plant over the steps ``cols`` of ``Z`` under the held command ``u``.
 
     ``prepare`` (the ROS2 Jacobian and its factorisation) runs at every step:
-    ROS2 keeps order 2 with an older Jacobian (a W-method) but is L-stable only
-    for the Jacobian of the step's own start, and a check valve can open between
-    two steps of a tick. At the designs' step (one plant step per tick) this
-    costs nothing. The outputs and states at each step start are appended to
-    ``ys`` and ``xs``.
+    ROS2 keeps order 2 with an older Jacobian (a W-method, Verwer et al. 1999)
+    but is L-stable only for the Jacobian of the step's own start, and a check
+    valve can open between two steps of a tick. Measured with the Jacobian held
+    over a frame (1 ms: four FPL steps, two LQR steps): a sixth fewer operations
+    (7032 against 8346 a FPL frame), Table 5's largest error against RK4 0.19 ->
+    0.32 %, and on a locked cylinder over the bump (the stuck-valve fault, 0.5 ms
+    steps) the largest state error against RK4 0.1 ms more than doubled (10 -> 24 %
+    of the pressure's peak). The outputs and states at each
+    step start are appended to ``ys`` and ``xs``.
     """
     for j in cols:
         xs.append(x)
