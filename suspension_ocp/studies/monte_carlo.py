@@ -393,14 +393,16 @@ def _ramp(x: np.ndarray, width: float) -> np.ndarray:
     if width <= 0.0:
         return np.fmax(x, 0.0)
     s = x / width
-    inner = 0.5 * x + width * (3.0 / 16.0 + 3.0 / 8.0 * s**2 - 1.0 / 16.0 * s**4)
+    s2 = s * s  # products, not powers: numpy's pow per sample costs ten products
+    inner = 0.5 * x + width * (3.0 / 16.0 + 3.0 / 8.0 * s2 - 1.0 / 16.0 * (s2 * s2))
     return np.where(x >= width, x, np.where(x <= -width, 0.0 * x, inner))
 
 
 def _signed_sqrt(dp: np.ndarray, transition: float) -> np.ndarray:
     root_t = math.sqrt(transition)
     s = dp / transition
-    inner = root_t * (45.0 * s - 18.0 * s**3 + 5.0 * s**5) / 32.0
+    s2 = s * s
+    inner = root_t * (45.0 * s - 18.0 * (s2 * s) + 5.0 * (s2 * s2 * s)) / 32.0
     outer = np.sign(dp) * np.sqrt(np.fmax(np.fabs(dp), transition))
     return np.where(np.fabs(dp) >= transition, outer, inner)
 
