@@ -375,36 +375,27 @@ def hydraulic_power(result: Any, actuator: Any) -> float:
     -------
     float
     """
-    a = actuator
-    x = np.asarray(result.signal("spool_position"), dtype=float)
-    p1 = np.asarray(result.signal("chamber_pressure_1"), dtype=float)
-    p2 = np.asarray(result.signal("chamber_pressure_2"), dtype=float)
-    ps, dpt = a.supply_pressure, a.orifice_transition_pressure
-    w = a.spool_underlap
-    q = a.valve_flow_constant * (_ramp(x, w) * _signed_sqrt(ps - p1, dpt)
-                                 + _ramp(-x, w) * _signed_sqrt(ps - p2, dpt))
+    a, sig = actuator, result.signal
+    x, p1, p2 = (np.asarray(sig(k), float) for k in ("spool_position", "chamber_pressure_1",
+                                                      "chamber_pressure_2"))
+    ps, dpt, w = a.supply_pressure, a.orifice_transition_pressure, a.spool_underlap
+    q = a.valve_flow_constant * (_land_flow(x, w, ps - p1, dpt) + _land_flow(-x, w, ps - p2, dpt))
     return float(ps * np.mean(q))
 
 
-# The model's C2 blends (models/hydraulic/smoothing.py) on numpy arrays, the same
-# expressions: evaluated through CasADi DMs they cost 28 ms a 10 s record, a third of
-# the Monte Carlo's time; tests/test_monte_carlo.py checks them against the model's.
-def _ramp(x: np.ndarray, width: float) -> np.ndarray:
-    if width <= 0.0:
-        return np.fmax(x, 0.0)
-    s = x / width
-    s2 = s * s  # products, not powers: numpy's pow per sample costs ten products
-    inner = 0.5 * x + width * (3.0 / 16.0 + 3.0 / 8.0 * s2 - 1.0 / 16.0 * (s2 * s2))
-    return np.where(x >= width, x, np.where(x <= -width, 0.0 * x, inner))
+def _land_flow(x: np.ndarray, w: float, dp: np.ndarray, t: float) -> np.ndarray:
+    """``smooth_ramp(x, w) signed_sqrt(dp, t)`` of models/hydraulic/smoothing.py on numpy.
 
-
-def _signed_sqrt(dp: np.ndarray, transition: float) -> np.ndarray:
-    root_t = math.sqrt(transition)
-    s = dp / transition
-    s2 = s * s
-    inner = root_t * (45.0 * s - 18.0 * (s2 * s) + 5.0 * (s2 * s2 * s)) / 32.0
-    outer = np.sign(dp) * np.sqrt(np.fmax(np.fabs(dp), transition))
-    return np.where(np.fabs(dp) >= transition, outer, inner)
+    The same expressions (products for the powers): through CasADi DMs they cost 28 ms a
+    10 s record, a third of the Monte Carlo; tests/test_monte_carlo.py checks them.
+    """
+    s2 = (x / w) * (x / w) if w > 0.0 else x
+    ramp = np.fmax(x, 0.0) if w <= 0.0 else np.where(x >= w, x, np.where(
+        x <= -w, 0.0 * x, 0.5 * x + w * (3.0 / 16.0 + 3.0 / 8.0 * s2 - 1.0 / 16.0 * (s2 * s2))))
+    s = dp / t
+    inner = math.sqrt(t) * s * (45.0 - 18.0 * s * s + 5.0 * (s * s) * (s * s)) / 32.0
+    return ramp * np.where(np.fabs(dp) >= t, np.sign(dp) * np.sqrt(np.fmax(np.fabs(dp), t)),
+                           inner)
 
 
 def record_indicators(result: Any, actuator: Any = None, *, discard: float = 0.0
