@@ -128,11 +128,15 @@ def _plant_steps(plant: Plant, stepper: PlantStepper, x: Any, u: Any, Z: Any,
     """The plant over the steps ``cols`` of ``Z`` under the held command ``u``.
 
     ``prepare`` (the ROS2 Jacobian and its factorisation) runs at every step:
-    ROS2 keeps order 2 with an older Jacobian (a W-method) but is L-stable only
-    for the Jacobian of the step's own start, and a check valve can open between
-    two steps of a tick. At the designs' step (one plant step per tick) this
-    costs nothing. The outputs and states at each step start are appended to
-    ``ys`` and ``xs``.
+    ROS2 keeps order 2 with an older Jacobian (a W-method, Verwer et al. 1999)
+    but is L-stable only for the Jacobian of the step's own start, and a check
+    valve can open between two steps of a tick. Measured with the Jacobian held
+    over a frame (1 ms: four FPL steps, two LQR steps): a sixth fewer operations
+    (7032 against 8346 a FPL frame), Table 5's largest error against RK4 0.19 ->
+    0.32 %, and on a locked cylinder over the bump (the stuck-valve fault, 0.5 ms
+    steps) the largest state error against RK4 0.1 ms more than doubled (10 -> 24 %
+    of the pressure's peak). The outputs and states at each
+    step start are appended to ``ys`` and ``xs``.
     """
     for j in cols:
         xs.append(x)
@@ -294,7 +298,7 @@ class _RoadOnGrid(NamedTuple):
     height: np.ndarray
     """(n_plant + 1,) road height ``z_r`` at the grid (m)."""
     segments: np.ndarray
-    """(2, n_plant) ``z_r`` at each plant step start (m) and ``dz_r`` over the step (m/s)."""
+    """(n_plant, 2) ``z_r`` at each plant step start (m) and ``dz_r`` over the step (m/s)."""
     n_ctrl: int
     """Controller periods of the run; ``n_plant = n_ctrl * n_sub``."""
 
@@ -413,7 +417,8 @@ def _sample_road(road: Any, dt: float, period: float, n_sub: int,
     n_ctrl = _record_periods(road, period, duration)
     t_grid = np.arange(n_ctrl * n_sub + 1) * dt
     z = np.interp(t_grid, road.time, road.height)
-    return _RoadOnGrid(t_grid, z, np.vstack([z[:-1], np.diff(z) / dt]), n_ctrl)
+    # (n_plant, 2), C-ordered: the loop's layout, so it is passed without a copy
+    return _RoadOnGrid(t_grid, z, np.column_stack([z[:-1], np.diff(z) / dt]), n_ctrl)
 
 
 def _initial_state(plant: Plant, x0: Any) -> np.ndarray:
@@ -466,6 +471,8 @@ def _run_noise(plant: Plant, sensor_noise: Mapping[str, float] | None,
     :data:`BLOCK_PERIODS` frames and cut, so a seed gives the noise it gave when
     the run was evaluated block by block.
     """
+    if not sensor_noise:  # no draw: zeros in the loop's layout (a transposed copy costs 1 ms)
+        return np.zeros((n_ctrl * ticks, len(plant.output_names)))
     block = min(BLOCK_PERIODS, n_ctrl)
     padded = math.ceil(n_ctrl / block) * block * ticks
     return _noise_matrix(plant, sensor_noise, rng, padded)[:, :n_ctrl * ticks].T
@@ -684,7 +691,7 @@ def simulate(
     R = _reference_matrix(controller, reference, grid.n_ctrl)
     noise = _run_noise(plant, sensor_noise, rng, grid.n_ctrl, controller.ticks)
     engine = loop_engine(plant, controller, dt, n_sub, compile=compile, integrator=used)
-    signals = run_record(engine, (xp0, controller.x0, plant.u_eq), grid.segments.T, R.T,
+    signals = run_record(engine, (xp0, controller.x0, plant.u_eq), grid.segments, R.T,
                          noise, grid.n_ctrl, store_every)
     if signals.failed_at is not None:
         raise _failure(signals.failed_at, dt, used)
