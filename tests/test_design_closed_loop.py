@@ -109,8 +109,11 @@ def test_active_height_step_matches_the_nonlinear_simulator():
         y = lin.outputs[list(sys.output_labels).index(name)][:n]
         ref = res.signal(name)[:n]
         # the loop holds the road over each 1 ms period, the simulator interpolates it
-        # linearly: the two differ by about half a period of the road's rate
-        assert np.max(np.abs(y - ref)) <= 0.01 * np.max(np.abs(ref)), name
+        # linearly: the two differ by about half a period of the road's rate; the body
+        # acceleration also carries the force directly (D), so the difference reaches it
+        # unfiltered (1.04 % with the car's two-road LQR weights)
+        tol = 0.015 if name == "body_accel" else 0.01
+        assert np.max(np.abs(y - ref)) <= tol * np.max(np.abs(ref)), name
     assert np.max(np.abs(res.signal("actuator_force"))) < 0.5 * 6164.0
     assert lin.outputs[list(sys.output_labels).index("body_displacement")][-1] == \
         pytest.approx(0.01, rel=1e-3)

@@ -61,13 +61,10 @@ def ideal_runs():
     return out
 
 
-# On the car's bump the passive suspension (damping ratio 0.27) is already where no
-# state feedback reduces all three: over K in R^4 (Nelder-Mead, ideal force) the best
-# largest ratio to passive of the six indicators (class C and bump) is 0.997 at 15 m/s,
-# and the gains that help on the random road raise the bump's body acceleration. The
-# designs reduce deflection and tire load there; the acceleration rises (by about 6 %).
-EXPECTED = {("truck", "iso-c"): KEYS, ("truck", "bump"): KEYS, ("car", "iso-c"): KEYS,
-            ("car", "bump"): KEYS[1:]}
+# Every indicator on both roads: on the car's bump the passive suspension (damping ratio
+# 0.27) is close to the best a state feedback does (the bump's energy sits at the wheel
+# hop), so the car's weights come from the two-road search (design_rules.tuned_lqr).
+EXPECTED = {(veh, road): KEYS for veh in ("truck", "car") for road in ("iso-c", "bump")}
 
 
 @pytest.mark.parametrize("veh", ["truck", "car"])
@@ -83,14 +80,6 @@ def test_designs_reduce_the_indicators_on_the_ideal_force_car(ideal_runs, veh, r
     # the force stays inside the actuator's envelope about the static load
     limit = _authority(vehicle, actuator)
     assert max(m["max_actuator_force"], -m["min_actuator_force"]) <= limit * (1 + 1e-12)
-
-
-def test_the_cars_bump_acceleration_rise_is_small(ideal_runs):
-    """The one indicator the designs do not reduce stays within 10 % of passive."""
-    _, ps = ideal_runs[("car", "passive", "bump")]
-    for name in ("lqr", "lqg", "fpl"):
-        _, m = ideal_runs[("car", name, "bump")]
-        assert m["rms_body_accel"] < 1.10 * ps["rms_body_accel"], name
 
 
 @pytest.mark.parametrize("veh", ["truck", "car"])

@@ -33,11 +33,14 @@ from ..control.fuzzy_pid import FuzzyPIDGains
 from ..control.impedance import ImpedanceParams, passive_body_mode_hz, select_impedance
 from ..exceptions import ControllerError, InfeasibleDesignError
 from ..models.hydraulic.params import ActuatorParams
+from ..models.linear import LinearSystem
 from ..models.plant import Plant
 from ..models.quarter_car import quarter_car
 from ..params import GRAVITY, VehicleParams
+from ..synthesis.bump_response import BUMP_QUANTITIES, bump_rms
 from ..synthesis.covariance import closed_loop_rms
 from ..synthesis.h2 import RMSBounds
+from ..synthesis.lqr_bump_tuning import search_lqr_weights_with_bump
 from ..synthesis.lqr_tuning import LQRWeightSearch, search_lqr_weights
 
 __all__ = [
@@ -50,6 +53,7 @@ __all__ = [
     "FUZZY_CORRECTION_FRACTION",
     "DERIVATIVE_FILTER_RATIO",
     "FORCE_LOOP_CROSSOVER_RATIO",
+    "FORCE_LOOP_WHEEL_RATIO",
     "LQR_MAX_RATIO",
     "RELAXED_BOUND_FACTOR",
     "lqr_bounds",
@@ -121,6 +125,14 @@ loop: at ``omega_c = k_p / 1.5`` it lags ``atan(1 / 1.5) = 33.7 deg``; a state
 feedback's loop falls as ``K B / s`` beyond its last crossover, with a 90 deg phase
 margin there, so 56 deg remain above the 45 deg floor. (The paper truck's earlier LQR
 crossed last at 231 rad/s behind a 300 1/s force loop: 1.3.)"""
+
+FORCE_LOOP_WHEEL_RATIO = 4.0
+"""Least ratio of the force loop's bandwidth ``k_p`` to the wheel-hop mode (-). The
+designs' tire-load and bump gains are made at the wheel hop; a force loop ``k_p / (s +
+k_p)`` lags ``atan(1/4) = 14 deg`` there and keeps 97 % of the force. The shipped 400 kg
+car's sized cylinder has its hydraulic mode at 18.4 Hz, 1.56 x its wheel hop: at ``k_p =
+omega_h`` the loop lagged 33 deg at the wheel hop and its dynamic tire load rose 3 % above
+the ideal-force design's, above passive (docs/design-rules.md, "Force-loop gain")."""
 
 
 def force_limit(vehicle: VehicleParams, actuator: ActuatorParams) -> float:
@@ -285,6 +297,19 @@ def tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float, limit: floa
        times its RMS where it does not (a heavily damped vehicle, whose passive
        suspension no gain on the grid beats in all three).
 
+    Then the design bump (the study's 0.11 m x 0.6 m cosine at ``speed``,
+    :func:`~suspension_ocp.synthesis.bump_response.bump_rms`, exact on the
+    linear car): where the design leaves a bump ratio above
+    :data:`LQR_MAX_RATIO`, the search is redone minimising the worst of the
+    six ratios, road and bump
+    (:func:`~suspension_ocp.synthesis.lqr_bump_tuning.search_lqr_weights_with_bump`,
+    the same bounds, margins and ceiling), and its design is taken where it
+    keeps all six below 1; else the one-road design stays, with a note naming
+    its bump ratios. A random road's stationary score does not see a short
+    bump: the shipped car's class-C design at 15 m/s is 6 % worse than passive
+    on the bump's body acceleration, the two-road design 0.7 % better on all
+    six (docs/design-rules.md, "LQR weights").
+
     Parameters
     ----------
     vehicle : VehicleParams
@@ -302,7 +327,9 @@ def tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float, limit: floa
     -------
     search : LQRWeightSearch
     notes : tuple of str
-        What stage 2 or 3 gave up, for ``Design.notes`` (empty at stage 1).
+        What stage 2 or 3 gave up, or that the bump stayed worse than passive,
+        for ``Design.notes`` (empty at stage 1 and where the two-road search
+        succeeded: ``search.bump_rms`` is then set).
     """
     sys = quarter_car(vehicle).linearize()
     paper, relaxed, reasons = lqr_bounds(vehicle, road_class, speed, limit)
@@ -310,13 +337,14 @@ def tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float, limit: floa
     all_three = dict.fromkeys(("body_accel", "suspension_deflection", "dynamic_tire_load"),
                               LQR_MAX_RATIO)
     try:
-        return search_lqr_weights(sys, bounds=paper, max_ratios=all_three, **common), ()
+        found = search_lqr_weights(sys, bounds=paper, max_ratios=all_three, **common)
+        return _with_bump(sys, found, paper, speed, common, ())
     except InfeasibleDesignError:
         pass
     if reasons:
         try:
-            return (search_lqr_weights(sys, bounds=relaxed, max_ratios=all_three, **common),
-                    reasons)
+            found = search_lqr_weights(sys, bounds=relaxed, max_ratios=all_three, **common)
+            return _with_bump(sys, found, relaxed, speed, common, reasons)
         except InfeasibleDesignError:
             pass
     # stage 3: a bound the passive car already breaks may rise a little above passive
@@ -334,7 +362,29 @@ def tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float, limit: floa
             + " and ".join(f"{k} at {found.rms[k] / found.passive_rms[k]:.3f} x passive"
                            for k in worse) + " within their bounds (the paper's, or "
             f"{RELAXED_BOUND_FACTOR:g} x passive where passive breaks them)") if worse else ""
-    return found, reasons + ((goal,) if goal else ())
+    return _with_bump(sys, found, loose, speed, common, reasons + ((goal,) if goal else ()))
+
+
+def _with_bump(sys: LinearSystem, found: LQRWeightSearch, bounds: RMSBounds, speed: float,
+               common: dict, notes: tuple[str, ...]) -> tuple[LQRWeightSearch, tuple[str, ...]]:
+    """The one-road design, or the two-road one where the former loses on the bump."""
+    zero = np.zeros((1, sys.n_states))
+    passive = bump_rms(sys, zero, speed=speed)
+    got = bump_rms(sys, found.K, speed=speed)
+    ratios = {k: got[k] / passive[k] for k in BUMP_QUANTITIES}
+    if max(ratios.values()) <= LQR_MAX_RATIO:
+        return found, notes
+    text = ", ".join(f"{k} {v:.3f}" for k, v in ratios.items())
+    try:
+        both = search_lqr_weights_with_bump(sys, bounds=bounds, max_ratio=1.0,
+                                            start=found.relative_weights, **common)
+    except InfeasibleDesignError as exc:
+        return found, notes + (
+            f"the class design's RMS ratios to passive on the design bump ({text}) exceed "
+            f"{LQR_MAX_RATIO:g}, and the two-road search found no better: {exc}",)
+    # a design, not a compromise: Design.notes says why (LQRWeightSearch.bump_rms is set)
+    return both, notes
+
 
 
 def fpl_washout_frequency(vehicle: VehicleParams) -> float:
@@ -456,16 +506,25 @@ def fpl_position_gains(vehicle: VehicleParams, *, limit: float,
 
 
 def force_loop_gain(plant: Plant, *, outer_crossover: float) -> tuple[float, str]:
-    """``k_p`` (1/s) of the inner force loop (27): the coupled hydraulic mode.
+    """``k_p`` (1/s) of the inner force loop (27): the hydraulic mode, or faster than the wheel.
 
     The force loop inverts the valve and chamber equations, so its error decays
-    as ``exp(-k_p t)``; it should be no faster than the oil spring against the
-    load, the coupled hydraulic mode ``omega_h`` (:func:`hydraulic_mode`),
-    beyond which the inversion leans on an ever more accurate model, and fast
-    against the outer loop: at least :data:`FORCE_LOOP_CROSSOVER_RATIO` times
-    its last gain crossover, which :func:`tuned_lqr` keeps by its ceiling.
-    ``k_p = omega_h`` (295 1/s for the truck, whose earlier choice was
-    300 1/s). The reasoning says when the crossover rule is not met.
+    as ``exp(-k_p t)``, a lag ``k_p / (s + k_p)`` to the outer loop. Two
+    rules, the larger wins:
+
+    * the coupled hydraulic mode ``omega_h`` (:func:`hydraulic_mode`), the
+      bandwidth of the oil spring against the load;
+    * :data:`FORCE_LOOP_WHEEL_RATIO` (4) times the wheel-hop mode
+      (:func:`wheel_mode_hz`), so that the force arrives at the wheel hop, where
+      the designs make their tire-load and bump gains, lagging 14 deg at most.
+
+    The truck's hydraulic mode is 295 1/s and its wheel hop 133 rad/s, so
+    ``k_p = 533`` 1/s (the spool-command gain margin rises from 7.3 to 18 dB,
+    its delay margin falls from 3.4 to 2.2 ms against the 1 ms floor); the
+    shipped car's are 116 1/s and 76 rad/s, ``k_p = 304`` 1/s. It must also be
+    fast against the outer loop: at least :data:`FORCE_LOOP_CROSSOVER_RATIO`
+    times its last gain crossover, which :func:`tuned_lqr` keeps by its
+    ceiling; the reasoning says when that is not met.
 
     Parameters
     ----------
@@ -484,13 +543,16 @@ def force_loop_gain(plant: Plant, *, outer_crossover: float) -> tuple[float, str
     reasoning : str
     """
     omega_h = _oscillatory_mode(plant)
-    text = (f"force loop k_p = {omega_h:.4g} 1/s, the coupled hydraulic mode "
-            f"({omega_h / (2 * math.pi):.3g} Hz)")
+    omega_w = 2.0 * math.pi * wheel_mode_hz(plant.params["vehicle"])
+    k_p = max(omega_h, FORCE_LOOP_WHEEL_RATIO * omega_w)
+    text = (f"force loop k_p = {k_p:.4g} 1/s, the larger of the coupled hydraulic mode "
+            f"({omega_h:.4g} 1/s, {omega_h / (2 * math.pi):.3g} Hz) and "
+            f"{FORCE_LOOP_WHEEL_RATIO:g} x the wheel hop ({omega_w:.4g} rad/s)")
     if math.isfinite(outer_crossover) and outer_crossover > 0:
-        ratio = omega_h / outer_crossover
+        ratio = k_p / outer_crossover
         text += (f", {ratio:.3g} x the outer loop's last crossover "
                  f"({outer_crossover:.3g} rad/s)")
         if ratio < FORCE_LOOP_CROSSOVER_RATIO:
             text += (f"; BELOW the {FORCE_LOOP_CROSSOVER_RATIO:g} x rule: the outer margins "
                      "will shrink behind the force loop")
-    return omega_h, text
+    return k_p, text

@@ -563,8 +563,11 @@ def build_design(
         notes.append(f"LQR weights from the normalised grid search on class {road_class} at "
                      f"{speed:g} m/s ({rel} relative to the passive RMS), last crossover "
                      f"{xo:.3g} rad/s (ceiling {ceiling:.3g}, the hydraulic mode over "
-                     f"{rules.FORCE_LOOP_CROSSOVER_RATIO:g}): mean RMS ratio to passive "
-                     f"{found.objective:.3f}")
+                     f"{rules.FORCE_LOOP_CROSSOVER_RATIO:g}): "
+                     + ("worst RMS ratio to passive on the road and the design bump (the "
+                        "class road's design lost on the bump, so the two-road search) "
+                        if found.bump_rms is not None else "mean RMS ratio to passive ")
+                     + f"{found.objective:.3f}")
     else:
         weights = params_from_table(LQRWeights, weights, "weights").to_dict()
         notes.append("LQR weights: given")

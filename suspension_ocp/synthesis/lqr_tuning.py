@@ -455,7 +455,9 @@ class LQRWeightSearch:
     K : ndarray
         Gain for ``u = -K x``.
     objective : float
-        Mean of the three RMS ratios to passive (accel, deflection, tire load).
+        Mean of the three RMS ratios to passive (accel, deflection, tire load);
+        for :func:`~suspension_ocp.synthesis.lqr_bump_tuning.search_lqr_weights_with_bump`
+        the worst of the six ratios (both roads).
     rms, passive_rms : dict
         Achieved and passive stationary RMS (Lyapunov), SI units.
     margins : Margins
@@ -463,6 +465,10 @@ class LQRWeightSearch:
         (:func:`~suspension_ocp.synthesis.margins.loop_margins`).
     evaluated, feasible : int
         Candidates evaluated, and those meeting every bound and margin.
+    bump_rms, bump_passive_rms : dict or None
+        Achieved and passive RMS over the design bump
+        (:func:`~suspension_ocp.synthesis.bump_response.bump_rms`), when the
+        search scored it; None otherwise.
     """
 
     weights: dict[str, float]
@@ -475,14 +481,18 @@ class LQRWeightSearch:
     margins: Margins
     evaluated: int
     feasible: int
+    bump_rms: dict[str, float] | None = None
+    bump_passive_rms: dict[str, float] | None = None
 
     def summary(self) -> str:
         """A few lines for a CLI."""
         w = ", ".join(f"{k}={v:.3g}" for k, v in self.weights.items())
         rel = ", ".join(f"{k}={v:.3g}" for k, v in self.relative_weights.items())
         r = self.rms
+        what = ("worst RMS ratio to passive, road and bump" if self.bump_rms is not None
+                else "mean RMS ratio to passive")
         return (f"LQR weights {w}\n  (relative to the passive RMS and the force scale: {rel})"
-                f"\n  objective (mean RMS ratio to passive) {self.objective:.4f}"
+                f"\n  objective ({what}) {self.objective:.4f}"
                 f"\n  RMS accel {r['body_accel']:.4g} m/s^2, deflection "
                 f"{r['suspension_deflection']:.4g} m, tire load {r['dynamic_tire_load']:.4g} N, "
                 f"force {r['actuator_force']:.4g} N\n  {self.feasible} of {self.evaluated} "
