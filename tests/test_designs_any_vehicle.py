@@ -43,7 +43,11 @@ def _authority(vehicle, actuator):
 
 
 def _roads():
-    return {"iso-c": iso8608_road("C", speed=SPEED, duration=10.0, dt=0.01, seed=2024),
+    # 100 s of class C: the car's designs beat passive there by 0.7 to 2 % in expectation
+    # (its passive suspension is close to the best a state feedback does on both roads),
+    # while a 10 s record's ratio to passive scatters by 3.4 % (standard deviation of the
+    # ideal-force LQR's body acceleration over 20 seeds; 0.8 % at 100 s, 5 seeds)
+    return {"iso-c": iso8608_road("C", speed=SPEED, duration=100.0, dt=0.01, seed=2024),
             "bump": bump_road(speed=SPEED, onset=1.0, duration=10.0, dt=1e-3)}
 
 
@@ -85,14 +89,13 @@ def test_designs_reduce_the_indicators_on_the_ideal_force_car(ideal_runs, veh, r
 @pytest.mark.parametrize("veh", ["truck", "car"])
 @pytest.mark.parametrize("name", ["lqr", "lqg", "fpl"])
 def test_designs_reduce_the_indicators_on_the_hydraulic_car(veh, name):
-    """The same must-show through the force loop and the cylinder (3 to 5 s a design for
-    the truck, RK4 at 0.1 ms). The car's hydraulic plant gets a step the RK4 step chooser
-    sets below 1e-5 s today, so its cases skip until the stiff integrator lands."""
+    """The same must-show through the force loop and the cylinder: every indicator below
+    passive on both roads, the travel within the limit and the total cylinder force
+    within the envelope (2 to 4 s a design, ROS2 at the step the convergence check
+    chooses). The car's bump needed the force loop at 4 x the wheel hop and the two-road
+    LQR weights (docs/design-rules.md, "Force loop", "LQR weights")."""
     v = load_vehicle(veh).vehicle
     d = build_design(name, vehicle=v, speed=SPEED)
-    if d.dt < 1e-5:
-        pytest.skip(f"the RK4 step chooser picks dt = {d.dt:g} s for the {veh}'s hydraulic "
-                    "plant: impractically slow until the stiff integrator lands")
     p = build_design("passive", vehicle=v)
     limit = _authority(v, d.spec.actuator)
     for road, profile in _roads().items():
@@ -101,6 +104,7 @@ def test_designs_reduce_the_indicators_on_the_hydraulic_car(veh, name):
         for k in EXPECTED[(veh, road)]:
             assert m[k] < ps[k], (road, k)
         assert m["max_travel"] <= v.travel_limit
+        assert m["peak_end_stop_force"] == 0.0  # the piston never reaches its end caps
         f0 = v.sprung_mass * G
         assert f0 - limit <= m["min_actuator_force"] and m["max_actuator_force"] <= f0 + limit
 

@@ -519,9 +519,9 @@ def force_loop_gain(plant: Plant, *, outer_crossover: float) -> tuple[float, str
       the designs make their tire-load and bump gains, lagging 14 deg at most.
 
     The truck's hydraulic mode is 295 1/s and its wheel hop 133 rad/s, so
-    ``k_p = 533`` 1/s (the spool-command gain margin rises from 7.3 to 18 dB,
+    ``k_p = 532`` 1/s (the spool-command gain margin rises from 7.3 to 18 dB,
     its delay margin falls from 3.4 to 2.2 ms against the 1 ms floor); the
-    shipped car's are 116 1/s and 76 rad/s, ``k_p = 304`` 1/s. It must also be
+    shipped car's are 116 1/s and 74 rad/s, ``k_p = 297`` 1/s. It must also be
     fast against the outer loop: at least :data:`FORCE_LOOP_CROSSOVER_RATIO`
     times its last gain crossover, which :func:`tuned_lqr` keeps by its
     ceiling; the reasoning says when that is not met.

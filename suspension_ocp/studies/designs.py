@@ -85,9 +85,10 @@ __all__ = ["Design", "DesignSpec", "DesignWarning", "DESIGNS", "build_design",
 
 FORCE_LOOP_GAIN = 300.0
 """Reference force-loop gain k_p of (27) (1/s) where no design is at hand (the actuator
-report's force step, the tuner's first-order lag model): the paper's truck's value to two
-figures. A design takes its own from :func:`~suspension_ocp.studies.design_rules.force_loop_gain`
-(296 1/s for the truck), recorded in ``Design.spec.force_loop_gain``."""
+report's force step, the tuner's first-order lag model): the paper's truck's hydraulic
+mode (296 1/s) to two figures. A design takes its own from
+:func:`~suspension_ocp.studies.design_rules.force_loop_gain` (532 1/s for the truck, four
+times its wheel hop), recorded in ``Design.spec.force_loop_gain``."""
 
 OUTER_PERIOD = 1e-3
 """Period of the outer controllers (LQR, LQG, FPL) on the hydraulic plant (s): 1 kHz."""
