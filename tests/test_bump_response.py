@@ -67,13 +67,14 @@ def test_bump_rms_rejects_an_unstable_loop():
         bump_rms(sys, np.array([[0.0, 0.0, -1e5, 0.0]]), speed=15.0)
 
 
-@pytest.mark.slow
 def test_two_road_search_beats_passive_on_both_roads_for_the_car():
-    """The shipped car at 15 m/s: all six ratios below 1 by independent references (the
-    search takes 5 s on an idle core)."""
+    """The shipped car at 15 m/s: all six ratios below 1 by independent references (2.4 s
+    measured on an idle core)."""
     sys = quarter_car(CAR).linearize()
+    # started, as the designs do, from the one-road search's weights (a grid point)
     found = search_lqr_weights_with_bump(sys, roughness="C", speed=15.0,
-                                         max_crossover_frequency=77.0)
+                                         max_crossover_frequency=77.0,
+                                         start={"q1": 1.0, "q2": 1.0, "q4": 0.1, "r": 0.01})
     K = found.K
     # stationary RMS on class C by scipy's Lyapunov solver: the road velocity is white
     # with two-sided intensity 2 pi^2 n0^2 G_q(n0) v (ISO 8608 class C: G_q(n0) = 256e-6
