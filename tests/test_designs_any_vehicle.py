@@ -42,20 +42,22 @@ def _authority(vehicle, actuator):
     return min(push - f0, pull + f0)
 
 
-def _roads():
-    # 100 s of class C: the car's designs beat passive there by 0.7 to 2 % in expectation
-    # (its passive suspension is close to the best a state feedback does on both roads),
-    # while a 10 s record's ratio to passive scatters by 3.4 % (standard deviation of the
-    # ideal-force LQR's body acceleration over 20 seeds; 0.8 % at 100 s, 5 seeds)
-    return {"iso-c": iso8608_road("C", speed=SPEED, duration=100.0, dt=0.01, seed=2024),
+def _roads(veh):
+    # The car gets 100 s of class C: its designs beat passive there by 0.7 to 2 % in
+    # expectation (its passive suspension is close to the best a state feedback does on
+    # both roads), while a 10 s record's ratio to passive scatters by 3.4 % (standard
+    # deviation of the ideal-force LQR's body acceleration over 20 seeds; 0.8 % at 100 s,
+    # 5 seeds). The truck's designs are 40 to 60 % below passive: 10 s suffice.
+    duration = 100.0 if veh == "car" else 10.0
+    return {"iso-c": iso8608_road("C", speed=SPEED, duration=duration, dt=0.01, seed=2024),
             "bump": bump_road(speed=SPEED, onset=1.0, duration=10.0, dt=1e-3)}
 
 
 @pytest.fixture(scope="module")
 def ideal_runs():
-    roads = _roads()
     out = {}
     for veh in ("truck", "car"):
+        roads = _roads(veh)
         v = load_vehicle(veh).vehicle
         for name in ("passive", "lqr", "lqg", "fpl"):
             d = build_design(name, vehicle=v, speed=SPEED, ideal_force=True)
@@ -98,7 +100,7 @@ def test_designs_reduce_the_indicators_on_the_hydraulic_car(veh, name):
     d = build_design(name, vehicle=v, speed=SPEED)
     p = build_design("passive", vehicle=v)
     limit = _authority(v, d.spec.actuator)
-    for road, profile in _roads().items():
+    for road, profile in _roads(veh).items():
         m = simulate(d.plant, d.controller, profile, dt=d.dt).metrics
         ps = simulate(p.plant, p.controller, profile, dt=p.dt).metrics
         for k in EXPECTED[(veh, road)]:
@@ -141,11 +143,12 @@ def _check_vehicle(v):
         assert got["body_accel"] < ps["body_accel"], (name, got["body_accel"] / ps["body_accel"])
 
 
-@settings(max_examples=4, deadline=None, derandomize=True,
+@settings(max_examples=2, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(vehicles())
 def test_every_design_fits_a_plausible_vehicle(v):
-    """Four vehicles in the default run (7 s measured); the slow test draws 40."""
+    """Two vehicles in the default run (a vehicle whose class design loses on the bump
+    adds the two-road search, about 3 s); the slow test draws 40."""
     _check_vehicle(v)
 
 
