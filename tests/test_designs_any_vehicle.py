@@ -42,16 +42,22 @@ def _authority(vehicle, actuator):
     return min(push - f0, pull + f0)
 
 
-def _roads():
-    return {"iso-c": iso8608_road("C", speed=SPEED, duration=10.0, dt=0.01, seed=2024),
+def _roads(veh):
+    # The car gets 100 s of class C: its designs beat passive there by 0.7 to 2 % in
+    # expectation (its passive suspension is close to the best a state feedback does on
+    # both roads), while a 10 s record's ratio to passive scatters by 3.4 % (standard
+    # deviation of the ideal-force LQR's body acceleration over 20 seeds; 0.8 % at 100 s,
+    # 5 seeds). The truck's designs are 40 to 60 % below passive: 10 s suffice.
+    duration = 100.0 if veh == "car" else 10.0
+    return {"iso-c": iso8608_road("C", speed=SPEED, duration=duration, dt=0.01, seed=2024),
             "bump": bump_road(speed=SPEED, onset=1.0, duration=10.0, dt=1e-3)}
 
 
 @pytest.fixture(scope="module")
 def ideal_runs():
-    roads = _roads()
     out = {}
     for veh in ("truck", "car"):
+        roads = _roads(veh)
         v = load_vehicle(veh).vehicle
         for name in ("passive", "lqr", "lqg", "fpl"):
             d = build_design(name, vehicle=v, speed=SPEED, ideal_force=True)
@@ -61,13 +67,10 @@ def ideal_runs():
     return out
 
 
-# On the car's bump the passive suspension (damping ratio 0.27) is already where no
-# state feedback reduces all three: over K in R^4 (Nelder-Mead, ideal force) the best
-# largest ratio to passive of the six indicators (class C and bump) is 0.997 at 15 m/s,
-# and the gains that help on the random road raise the bump's body acceleration. The
-# designs reduce deflection and tire load there; the acceleration rises (by about 6 %).
-EXPECTED = {("truck", "iso-c"): KEYS, ("truck", "bump"): KEYS, ("car", "iso-c"): KEYS,
-            ("car", "bump"): KEYS[1:]}
+# Every indicator on both roads: on the car's bump the passive suspension (damping ratio
+# 0.27) is close to the best a state feedback does (the bump's energy sits at the wheel
+# hop), so the car's weights come from the two-road search (design_rules.tuned_lqr).
+EXPECTED = {(veh, road): KEYS for veh in ("truck", "car") for road in ("iso-c", "bump")}
 
 
 @pytest.mark.parametrize("veh", ["truck", "car"])
@@ -85,33 +88,25 @@ def test_designs_reduce_the_indicators_on_the_ideal_force_car(ideal_runs, veh, r
     assert max(m["max_actuator_force"], -m["min_actuator_force"]) <= limit * (1 + 1e-12)
 
 
-def test_the_cars_bump_acceleration_rise_is_small(ideal_runs):
-    """The one indicator the designs do not reduce stays within 10 % of passive."""
-    _, ps = ideal_runs[("car", "passive", "bump")]
-    for name in ("lqr", "lqg", "fpl"):
-        _, m = ideal_runs[("car", name, "bump")]
-        assert m["rms_body_accel"] < 1.10 * ps["rms_body_accel"], name
-
-
 @pytest.mark.parametrize("veh", ["truck", "car"])
 @pytest.mark.parametrize("name", ["lqr", "lqg", "fpl"])
 def test_designs_reduce_the_indicators_on_the_hydraulic_car(veh, name):
-    """The same must-show through the force loop and the cylinder (3 to 5 s a design for
-    the truck, RK4 at 0.1 ms). The car's hydraulic plant gets a step the RK4 step chooser
-    sets below 1e-5 s today, so its cases skip until the stiff integrator lands."""
+    """The same must-show through the force loop and the cylinder: every indicator below
+    passive on both roads, the travel within the limit and the total cylinder force
+    within the envelope (2 to 4 s a design, ROS2 at the step the convergence check
+    chooses). The car's bump needed the force loop at 4 x the wheel hop and the two-road
+    LQR weights (docs/design-rules.md, "Force loop", "LQR weights")."""
     v = load_vehicle(veh).vehicle
     d = build_design(name, vehicle=v, speed=SPEED)
-    if d.dt < 1e-5:
-        pytest.skip(f"the RK4 step chooser picks dt = {d.dt:g} s for the {veh}'s hydraulic "
-                    "plant: impractically slow until the stiff integrator lands")
     p = build_design("passive", vehicle=v)
     limit = _authority(v, d.spec.actuator)
-    for road, profile in _roads().items():
+    for road, profile in _roads(veh).items():
         m = simulate(d.plant, d.controller, profile, dt=d.dt).metrics
         ps = simulate(p.plant, p.controller, profile, dt=p.dt).metrics
         for k in EXPECTED[(veh, road)]:
             assert m[k] < ps[k], (road, k)
         assert m["max_travel"] <= v.travel_limit
+        assert m["peak_end_stop_force"] == 0.0  # the piston never reaches its end caps
         f0 = v.sprung_mass * G
         assert f0 - limit <= m["min_actuator_force"] and m["max_actuator_force"] <= f0 + limit
 
@@ -148,11 +143,12 @@ def _check_vehicle(v):
         assert got["body_accel"] < ps["body_accel"], (name, got["body_accel"] / ps["body_accel"])
 
 
-@settings(max_examples=4, deadline=None, derandomize=True,
+@settings(max_examples=2, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(vehicles())
 def test_every_design_fits_a_plausible_vehicle(v):
-    """Four vehicles in the default run (7 s measured); the slow test draws 40."""
+    """Two vehicles in the default run (a vehicle whose class design loses on the bump
+    adds the two-road search, about 3 s); the slow test draws 40."""
     _check_vehicle(v)
 
 
