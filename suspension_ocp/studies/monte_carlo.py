@@ -59,6 +59,7 @@ from ..road import iso8608_road
 from ..sim.simulate import simulate
 from ..synthesis.covariance import closed_loop_rms, controller_rms
 from .designs import Design, build_design
+from .fpl_statistical import fpl_statistical_linearisation
 from .fpl_tuning import tune_fpl
 from .records import RECORD_INDICATORS, TABLE_INDICATORS, hydraulic_power, record_indicators
 from .stationary import band_limited_rms
@@ -501,14 +502,19 @@ def stationary_indicators(row: str, *, speed: float, road_class: str,
         the band-limited road the study simulates by default, by the frequency
         integral of :func:`~suspension_ocp.studies.stationary.band_limited_rms`
         over the same linearised loop, every quantity as the simulator records it
-        (the tire load with its ``c_t dz_r`` term, finite on this road).
+        (the tire load with its ``c_t dz_r`` term, finite on this road). An FPL's
+        fuzzy gains there are statistically linearised
+        (:func:`~suspension_ocp.studies.fpl_statistical.fpl_statistical_linearisation`:
+        Booton's equivalent gains under the loop's own Gaussian error statistics),
+        and its equilibrium linearisation's values come as ``equilibrium_rms_*``.
 
     Returns
     -------
     dict
         ``{"rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load",
         "rms_actuator_force"}`` (SI); under ``"filtered-noise"`` the tire load
-        without its ``c_t dz_r`` term.
+        without its ``c_t dz_r`` term; an FPL under ``"spectral"`` adds the same
+        keys prefixed ``equilibrium_`` (the gains at zero error).
     """
     if road_method not in ("filtered-noise", "spectral"):
         raise SimulationError(f"road_method must be 'filtered-noise' or 'spectral'; got "
@@ -518,6 +524,10 @@ def stationary_indicators(row: str, *, speed: float, road_class: str,
     if road_method == "spectral":
         if row == "passive":
             plant, lin = quarter_car(design.spec.vehicle).linearize(), None
+        elif design.spec is not None and design.spec.name == "fpl":
+            sl = fpl_statistical_linearisation(design, roughness=road_class, speed=speed)
+            return {**{f"rms_{k}": float(v) for k, v in sl.rms.items()},
+                    **{f"equilibrium_rms_{k}": float(v) for k, v in sl.equilibrium_rms.items()}}
         else:
             plant, lin = design.margin_plant, design.margin_controller.linearize()
         rms = band_limited_rms(plant, lin, roughness=road_class, speed=speed)
@@ -606,17 +616,24 @@ def monte_carlo_markdown(summary: Mapping[str, Mapping[str, Interval]],
                  "under the records' band-limited road, by the frequency integral of its "
                  "flat road-velocity spectrum over the band (`studies/stationary.py`), every "
                  "quantity as the records hold it (the tire load with `c_t dz_r`). The "
-                 "records run on the hydraulic cylinder behind its force loop and with the "
-                 "fuzzy gains scheduled, which the linearised ideal-force loop does not see."),
+                 "records run on the hydraulic cylinder behind its force loop, which the "
+                 "ideal-force loop does not see. An FPL's stationary value is its loop with "
+                 "the fuzzy gains statistically linearised (Booton's equivalent gains under "
+                 "the loop's own Gaussian error statistics, by fixed point, "
+                 "`studies/fpl_statistical.py`), the equilibrium linearisation's (the gains "
+                 "at zero error) in brackets."),
              "",
              "| control | accel m/s^2 | deflection mm | tire load kN | force RMS kN | "
              "stationary accel / defl mm / tire kN / force kN |",
              "|---|---|---|---|---|---|"]
     for row, cell in summary.items():
         st = stationary.get(row, {})
-        st_txt = " / ".join(f"{st[k] * s:.4g}" for k, s in (
-            ("rms_body_accel", 1), ("rms_suspension_deflection", 1e3),
-            ("rms_dynamic_tire_load", 1e-3), ("rms_actuator_force", 1e-3))) if st else "-"
+        scales = (("rms_body_accel", 1), ("rms_suspension_deflection", 1e3),
+                  ("rms_dynamic_tire_load", 1e-3), ("rms_actuator_force", 1e-3))
+        st_txt = " / ".join(f"{st[k] * s:.4g}" for k, s in scales) if st else "-"
+        if st and f"equilibrium_{scales[0][0]}" in st:
+            st_txt += " (" + " / ".join(f"{st['equilibrium_' + k] * s:.4g}"
+                                        for k, s in scales) + ")"
         lines.append(f"| {ROW_LABELS.get(row, row)} | {_pm(cell.get('rms_body_accel'))} | "
                      f"{_pm(cell.get('rms_suspension_deflection'), 1e3)} | "
                      f"{_pm(cell.get('rms_dynamic_tire_load'), 1e-3)} | "

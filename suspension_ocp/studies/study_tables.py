@@ -36,6 +36,7 @@ from ..plotting import save_figure
 from ..road import bump_road, iso8608_road
 from ..sim.simulate import simulate
 from .fairness import acceleration_force_front, h2_least_accel
+from .fpl_statistical import fpl_statistical_linearisation
 from .monte_carlo import (
     ROW_LABELS,
     STUDY_ROWS,
@@ -291,7 +292,11 @@ def stationary_check(rows: Sequence[str], settings: Any, mc: MonteCarloSettings,
     :func:`~suspension_ocp.studies.stationary.held_fuzzy_gains`) on ``mc.n_seeds``
     records of the study's band-limited road after the run-in,
     against :func:`~suspension_ocp.studies.stationary.band_limited_rms` of its
-    linearised loop: whether the mean's interval holds the prediction.
+    linearised loop: whether the mean's interval holds the prediction. An FPL
+    as designed (gains scheduled) is predicted by its statistically linearised
+    loop (:func:`~suspension_ocp.studies.fpl_statistical.fpl_statistical_linearisation`),
+    the equilibrium linearisation kept next to it; held, by the equilibrium
+    linearisation (the loop it simulates).
 
     Parameters
     ----------
@@ -307,22 +312,26 @@ def stationary_check(rows: Sequence[str], settings: Any, mc: MonteCarloSettings,
     Returns
     -------
     list of dict
-        ``{"row", "gains", "indicator", "interval", "predicted"}``.
+        ``{"row", "gains", "indicator", "interval", "predicted", "equilibrium"}``
+        (``equilibrium``: the equilibrium linearisation's value where ``predicted``
+        is the statistically linearised one, else None).
     """
     out = []
     for row in rows:
         d = build_row(row, ideal_force=True, speed=settings.speed,
                       road_class=settings.road_class, source=source)
+        road = dict(roughness=settings.road_class, speed=settings.speed)
         if row == "passive":
-            pred = band_limited_rms(quarter_car(d.spec.vehicle).linearize(), None,
-                                    roughness=settings.road_class, speed=settings.speed)
+            pred = band_limited_rms(quarter_car(d.spec.vehicle).linearize(), None, **road)
         else:
-            pred = band_limited_rms(d.margin_plant, d.margin_controller.linearize(),
-                                    roughness=settings.road_class, speed=settings.speed)
-        cases = [("as designed", d)]
+            pred = band_limited_rms(d.margin_plant, d.margin_controller.linearize(), **road)
+        cases = [("as designed", d, pred, None)]
         if d.spec.name == "fpl":
-            cases.append(("held at the operating point", held_fuzzy_gains(d)))
-        for gains, design in cases:
+            # scheduled: the statistically linearised loop; held: the equilibrium's
+            sl = fpl_statistical_linearisation(d, **road)
+            cases = [("as designed", d, sl.rms, pred),
+                     ("held at the operating point", held_fuzzy_gains(d), pred, None)]
+        for gains, design, predicted, equilibrium in cases:
             recs = [record_indicators(simulate(design.plant, design.controller, iso8608_road(
                 settings.road_class, speed=settings.speed,
                 duration=mc.run_in + settings.duration, dt=settings.road_dt, seed=seed,
@@ -332,7 +341,8 @@ def stationary_check(rows: Sequence[str], settings: Any, mc: MonteCarloSettings,
                 q = k.removeprefix("rms_")
                 out.append({"row": row, "gains": gains, "indicator": k,
                             "interval": rms_interval([r[k] for r in recs], mc.confidence),
-                            "predicted": pred[q]})
+                            "predicted": predicted[q],
+                            "equilibrium": None if equilibrium is None else equilibrium[q]})
     return out
 
 
@@ -343,35 +353,49 @@ def _check_markdown(tables: StudyTables) -> list[str]:
     lines = ["## Monte Carlo against the stationary prediction", "",
              f"The ideal-force designs on the same {mc.n_seeds} records (after the "
              f"{mc.run_in:g} s run-in), against the stationary RMS of their linearised loop on "
-             "the same band-limited road. An FPL also with its fuzzy gains held at the "
-             "operating point (quantisation factors a millionth of the design's: the loop the "
-             "linearisation describes). The RMS of the pooled records, `sqrt(mean of the mean "
-             "squares)`, which estimates the stationary RMS without the Jensen bias of a mean "
-             "of RMS values, +/- its 95 % half-width, and (the prediction):", "",
+             "the same band-limited road. An FPL as designed (its fuzzy gains scheduled) "
+             "against its statistically linearised loop (Booton's equivalent gains under the "
+             "loop's own Gaussian error statistics, `studies/fpl_statistical.py`; the "
+             "equilibrium linearisation, the gains at zero error, after the slash), and also "
+             "with its fuzzy gains held at the operating point (quantisation factors a "
+             "millionth of the design's: the loop the equilibrium linearisation describes). "
+             "The RMS of the pooled records, `sqrt(mean of the mean squares)`, which "
+             "estimates the stationary RMS without the Jensen bias of a mean of RMS values, "
+             "+/- its 95 % half-width, and (the prediction):", "",
              "| control | fuzzy gains | accel m/s^2 | deflection mm | tire load kN | "
-             "interval holds the prediction |", "|---|---|---|---|---|---|"]
+             "interval holds the prediction | holds the equilibrium linearisation |",
+             "|---|---|---|---|---|---|---|"]
     keys = list(dict.fromkeys((c["row"], c["gains"]) for c in tables.stationary_check))
     for row, gains in keys:
-        cells, held = [], []
+        cells, held, eq = [], [], []
         for c in tables.stationary_check:
             if (c["row"], c["gains"]) != (row, gains):
                 continue
             s = {"rms_body_accel": 1.0, "rms_suspension_deflection": 1e3}.get(
                 c["indicator"], 1e-3)
-            iv = c["interval"]
+            iv, e = c["interval"], c.get("equilibrium")
             cells.append(f"{iv.mean * s:.4g} +/- {iv.half_width * s:.2g} "
-                         f"({c['predicted'] * s:.4g})")
+                         f"({c['predicted'] * s:.4g}"
+                         + ("" if e is None else f" / {e * s:.4g}") + ")")
             held.append("yes" if iv.covers(c["predicted"]) else "no")
+            if e is not None:
+                eq.append("yes" if iv.covers(e) else "no")
         lines.append(f"| {ROW_LABELS.get(row, row)} | "
                      f"{gains if row.startswith('fpl') else '-'} | " + " | ".join(cells)
-                     + " | " + " / ".join(held) + " |")
+                     + " | " + " / ".join(held) + " | " + (" / ".join(eq) or "-") + " |")
     missed = sorted({ROW_LABELS.get(c["row"], c["row"]) + f" ({c['gains']})"
                      for c in tables.stationary_check
                      if not c["interval"].covers(c["predicted"])})
     verdict = ("Every interval holds its prediction." if not missed else
-               "Not held for " + ", ".join(missed) + ": with the gains scheduled, an FPL's "
-               "records differ from its linearisation by the fuzzy gain scheduling "
-               "(`../docs/fpl-tuning.md`); held, they estimate it.")
+               "Not held for " + ", ".join(missed) + " (`../docs/fpl-tuning.md`).")
+    eq_missed = sorted({ROW_LABELS.get(c["row"], c["row"]) for c in tables.stationary_check
+                        if c.get("equilibrium") is not None
+                        and not c["interval"].covers(c["equilibrium"])})
+    if eq_missed:
+        verdict += (" The equilibrium linearisation (the gains at zero error) misses the "
+                    "scheduled records of " + ", ".join(eq_missed) + ": the fuzzy gain "
+                    "scheduling away from zero error, which the statistical linearisation "
+                    "takes in.")
     return lines + ["", verdict, ""]
 
 
