@@ -94,12 +94,12 @@ def test_a_design_without_fuzzy_gains_is_refused():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("row", ["fpl", "fpl-tuned"])
+@pytest.mark.parametrize("row", ["fpl", "fpl-tuned", "fpl-paper", "fpl-at-lqr-force"])
 def test_the_monte_carlo_of_the_scheduled_fpl_holds_the_statistical_prediction(row):
     """The study's 160 seeds (0..159) of 10 s after its 2 s run-in, spectral road at 5 ms.
 
-    About 15 s per design (0.08 s a record). The FPL as designed: its fuzzy gains
-    scheduled.
+    5-25 s per design (the tuned one is tuned first). The FPL as designed: its fuzzy
+    gains scheduled.
     """
     mc = MonteCarloSettings()
     d = build_row(row, ideal_force=True)

@@ -248,8 +248,8 @@ def run_study_tables(settings: Any, mc: MonteCarloSettings, *, controllers: Sequ
     h2 = {r: h2_least_accel(stationary[r], vehicle=vehicle, road_class=settings.road_class,
                             speed=settings.speed) for r in rows if r != "passive"}
     check = [] if settings.road_method != "spectral" else stationary_check(
-        [r for r in ("passive", "lqr", "fpl", "fpl-tuned") if r in rows], settings, mc,
-        source)
+        [r for r in ("passive", "lqr", "fpl", "fpl-tuned", "fpl-paper", "fpl-at-lqr-force")
+         if r in rows], settings, mc, source)
     if progress is not None:
         progress.advance("Monte Carlo against the stationary prediction")
     return StudyTables(mc, records, summary, stationary, sweep_records, bump, front, speed_kmh,
