@@ -88,9 +88,13 @@ def test_the_spectral_stationary_column_of_an_fpl_is_the_statistical_one(fpl):
         assert st[f"equilibrium_rms_{q}"] == pytest.approx(sl.equilibrium_rms[q], rel=1e-9)
 
 
-def test_a_design_without_fuzzy_gains_is_refused():
+def test_bad_input_is_refused(fpl):
     with pytest.raises(SimulationError, match="FPL design"):
         fpl_statistical_linearisation(build_row("lqr", ideal_force=True), **ROAD)
+    with pytest.raises(SimulationError, match="band"):
+        fpl_statistical_linearisation(fpl[0], band=(0.011,), **ROAD)
+    with pytest.raises(SimulationError, match="speed"):
+        fpl_statistical_linearisation(fpl[0], roughness="C", speed=-1.0)
 
 
 @pytest.mark.slow

@@ -120,8 +120,9 @@ def test_the_monte_carlo_with_its_run_in_contains_the_stationary_prediction(row)
     design's keep the fuzzy inputs at zero, the gains at K0 + q dK(0, 0)), which is the
     loop the prediction linearises; its stationary values are the design's (asserted).
     Each of the three indicators' 95 % intervals holds the prediction.
-    (With the gains scheduled, the FPLs' deflection is 3.7-4.0 % above it, outside its
-    +/-1.5 % interval: the fuzzy scheduling's effect, ``docs/fpl-tuning.md``.)
+    (With the gains scheduled, the FPLs' deflection is 2.5-4.0 % above it, outside its
+    interval: the fuzzy scheduling's effect, which the statistically linearised
+    prediction takes in, ``tests/test_fpl_statistical.py``.)
     """
     run_in = MonteCarloSettings().run_in
     if row == "passive":

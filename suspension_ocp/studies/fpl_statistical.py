@@ -44,7 +44,7 @@ import math
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from ..control.fuzzy import PAPER_RULE_BASES
+from ..control.fuzzy import PAPER_RULE_BASES, as_rule_base
 from ..control.fuzzy_surface import surface_table
 from ..exceptions import SimulationError
 from ..models.linear import LinearSystem
@@ -72,6 +72,21 @@ tuned FPLs reach it in 4-5 iterations (the change falls about fifty-fold each)."
 # the position block's states in the FPL's linearisation, in the order (e, I, ec)
 _POSITION_STATES = ("position.previous_error [m]", "position.integral_error [m s]",
                     "position.error_rate [m/s]")
+
+
+def _surface(design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """The table the design's position block interpolates (checked against its settings)."""
+    pos = dict(design.margin_controller.settings.get("position", {}))
+    paper = [as_rule_base(rb) for rb in PAPER_RULE_BASES]
+    used = pos.get("rule_bases")
+    if pos.get("engine") != "interpolant" or used is None or \
+            [[list(r) for r in rb.labels] for rb in paper] != list(used.values()):
+        raise SimulationError(
+            "the statistical linearisation reads the paper's rule bases (Tables 1-3) on the "
+            f"interpolated surface; this FPL's position block uses engine "
+            f"{pos.get('engine')!r} and rule bases {list((used or {}).keys())}")
+    return surface_table(paper, n_output_points=int(pos["n_output_points"]),
+                         grid_points=int(pos["surface_points"]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,7 +181,7 @@ def fpl_statistical_linearisation(
     A, B = np.asarray(lin.A, float), np.asarray(lin.B, float)
     C, D = np.asarray(lin.C, float), np.asarray(lin.D, float)
     g = spec.position_gains
-    grid, values = surface_table(PAPER_RULE_BASES)
+    grid, values = _surface(design)
     table = [RegularGridInterpolator((grid, grid), values[:, :, k], method="linear")
              for k in range(3)]
     k0 = np.array([g.proportional_gain, g.integral_gain, g.derivative_gain])
@@ -188,7 +203,10 @@ def fpl_statistical_linearisation(
 
     road = road_input_form(design.margin_plant, "velocity")
     psd = road_velocity_psd(roughness, speed)
-    lo, hi = band
+    try:
+        lo, hi = (float(b) for b in band)
+    except (TypeError, ValueError):
+        raise SimulationError(f"band must be (n_lo, n_hi) in 1/m; got {band!r}") from None
     closed_rows: list[int] = []
 
     def covariance(K: np.ndarray) -> np.ndarray:
