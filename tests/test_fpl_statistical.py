@@ -117,3 +117,23 @@ def test_the_monte_carlo_of_the_scheduled_fpl_holds_the_statistical_prediction(r
     iv = rms_interval([r["rms_suspension_deflection"] for r in recs])
     assert not iv.covers(sl.equilibrium_rms["suspension_deflection"]), (
         row, iv, sl.equilibrium_rms["suspension_deflection"])
+
+
+def test_the_stationary_check_predicts_the_scheduled_fpl_statistically(fpl):
+    """Three seeds: the rows' predictions, not the verdict (the slow test has that)."""
+    from types import SimpleNamespace
+
+    from suspension_ocp.studies.study_tables import stationary_check
+
+    d, sl = fpl
+    settings = SimpleNamespace(road_class="C", speed=10.0, duration=2.0,
+                               road_dt=DEFAULT_ROAD_DT, road_method="spectral")
+    rows = stationary_check(["fpl"], settings, MonteCarloSettings(n_seeds=3, run_in=0.5))
+    got = {(r["gains"], r["indicator"]): r for r in rows}
+    for q in ("body_accel", "suspension_deflection", "dynamic_tire_load"):
+        scheduled = got[("as designed", f"rms_{q}")]
+        assert scheduled["predicted"] == pytest.approx(sl.rms[q], rel=1e-9)
+        assert scheduled["equilibrium"] == pytest.approx(sl.equilibrium_rms[q], rel=1e-9)
+        held = got[("held at the operating point", f"rms_{q}")]
+        assert held["predicted"] == pytest.approx(sl.equilibrium_rms[q], rel=1e-9)
+        assert held["equilibrium"] is None
