@@ -48,9 +48,24 @@ def test_the_unit_saturation_s_gain_is_erf(sigma):
     assert n[0] == pytest.approx(special.erf(1.0 / (math.sqrt(2.0) * sigma)), rel=5e-3)
 
 
+_P2 = np.linalg.inv(S2)
+_NORM = 1.0 / (2 * math.pi * math.sqrt(np.linalg.det(S2)))
+
+
+def _pdf(x, y):
+    # the bivariate normal density written out (scipy.stats' per-point call is slow)
+    return _NORM * math.exp(-0.5 * (_P2[0, 0] * x * x + 2 * _P2[0, 1] * x * y
+                                    + _P2[1, 1] * y * y))
+
+
+def test_the_written_out_density_is_scipy_s():
+    ref = stats.multivariate_normal(mean=[0.0, 0.0], cov=S2)
+    for x, y in ((0.0, 0.0), (0.7, -1.2), (-2.0, 0.4)):
+        assert _pdf(x, y) == pytest.approx(ref.pdf([x, y]), rel=1e-12)
+
+
 def _dblquad(g):
-    pdf = stats.multivariate_normal(mean=[0.0, 0.0], cov=S2).pdf
-    val, _ = integrate.dblquad(lambda y, x: g(x, y) * pdf([x, y]), -8, 8, -8, 8,
+    val, _ = integrate.dblquad(lambda y, x: g(x, y) * _pdf(x, y), -8, 8, -8, 8,
                                epsabs=1e-11, epsrel=1e-10)
     return val
 
