@@ -128,7 +128,8 @@ fig = plot_loop_bode({"LQR": lqr_loop},
 # `build_design` puts a plant and a controller together. Every active design
 # commands the force increment about the static load, clipped at the
 # cylinder's authority, and an inner force loop (27), its gain $k_p$ the coupled
-# hydraulic mode (296 1/s for the truck), makes the valve-controlled cylinder follow it:
+# hydraulic mode or four times the wheel hop, whichever is higher (532 1/s for
+# the truck), makes the valve-controlled cylinder follow it:
 #
 # * **LQR**: full-state feedback with the tuned weights;
 # * **LQG**: the same gain on a discrete Kalman filter's estimate from the

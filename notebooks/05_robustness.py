@@ -56,8 +56,8 @@ print(f"fast mode: {FAST}")
 # ## 5.1 The nominal design
 #
 # The LQR of the `"lqr"` design (the normalised weight search, class C at
-# 10 m/s), behind the inner force loop (27) with the truck's `k_p` = 296 1/s
-# (the coupled hydraulic mode; `build_design` records it in
+# 10 m/s), behind the inner force loop (27) with the truck's `k_p` = 532 1/s
+# (four times the wheel hop, above the coupled hydraulic mode; `build_design` records it in
 # `Design.spec.force_loop_gain`). The cascade is built here from the same
 # blocks `build_design` uses, so that the plant under it can change. The plant
 # step is 0.5 ms, the step `choose_step` picks for the nominal truck (ROS2;
