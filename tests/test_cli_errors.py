@@ -186,6 +186,7 @@ CASES = [
     ("conflict", "tune --design fpl --robust", "--robust"),
     ("conflict", "tune --design fpl --period 0.001", "--period"),
     ("conflict", "tune --design fpl --method lmi", "--method"),
+    ("conflict", "tune --tune-lqg-weights", "--tune-lqg-weights"),
     ("conflict", "simulate --fault delay:0.001 --fault delay:0.002", "more than once"),
     ("conflict", "simulate --ideal-force --controller lqr --fault valve@1", "hydraulic"),
     ("conflict", "faults --controller passive", "active controller"),

@@ -20,7 +20,12 @@ from suspension_ocp.cli import main
 from suspension_ocp.road import iso8608_road
 from suspension_ocp.sim.simulate import simulate
 from suspension_ocp.studies.designs import Design
-from suspension_ocp.studies.fpl_tuning import DEFAULT_MAX_SENSITIVITY, INDICATORS, fpl_tuning
+from suspension_ocp.studies.fpl_tuning import (
+    DEFAULT_MAX_SENSITIVITY,
+    INDICATORS,
+    TUNABLE,
+    fpl_tuning,
+)
 from suspension_ocp.synthesis.covariance import controller_rms
 from suspension_ocp.synthesis.margins import loop_margins
 
@@ -32,6 +37,12 @@ ROAD = dict(roughness="C", speed=10.0)
 @pytest.fixture(scope="module")
 def tuned():
     return fpl_tuning(ideal_force=True)
+
+
+@pytest.fixture(scope="module")
+def free_lqg():
+    """The FPL block and the LQG's weights q1..q4 tuned."""
+    return fpl_tuning(ideal_force=True, free=TUNABLE)
 
 
 def _objective(rms, passive):
@@ -60,8 +71,35 @@ def test_the_tuned_fpl_is_no_worse_and_meets_its_constraints(tuned, tmp_path):
     again = Design.load(path)
     assert again.spec.impedance == tuned.design.spec.impedance
     assert again.spec.position_gains == tuned.design.spec.position_gains
+    assert again.spec.weights == tuned.start.spec.weights  # held by default
     np.testing.assert_allclose(np.asarray(again.margin_controller.linearize().A),
                                np.asarray(lin.A), rtol=0, atol=1e-12)
+
+
+def test_freeing_the_lqg_weights_is_no_worse_and_saves_them(tuned, free_lqg, tmp_path):
+    """Both start at the rule FPL; the free weights contain the held ones' point."""
+    plant, passive = tuned.plant, tuned.passive_rms
+    lin = free_lqg.design.margin_controller.linearize()
+    free = controller_rms(plant, lin, **ROAD)
+    held = controller_rms(plant, tuned.design.margin_controller.linearize(), **ROAD)
+    assert _objective(free, passive) <= _objective(held, passive) * (1 + 1e-6)
+    for q, bound in free_lqg.bounds.items():
+        assert free[q] <= bound * (1 + 1e-6), q
+    m = loop_margins(plant, lin)
+    assert m.closed_loop_stable and m.sensitivity_peak <= DEFAULT_MAX_SENSITIVITY * 1.01
+    assert m.phase_margin_deg >= 45.0 - 1.0
+    # the LQG's weights q1..q4 are tuned and saved; r is the start's
+    again = Design.load(free_lqg.design.save(tmp_path / "tuned.toml"))
+    assert again.spec.weights == free_lqg.design.spec.weights
+    assert [again.spec.weights[k] for k in ("q1", "q2", "q3", "q4")] == pytest.approx(
+        free_lqg.tuned_values[7:], rel=1e-12)
+    assert again.spec.weights["r"] == free_lqg.start.spec.weights["r"]
+    assert again.spec.weights != free_lqg.start.spec.weights
+    rebuilt = again.margin_controller.linearize()
+    for name in "ABCD":  # the LQG's gain enters C and D
+        ref = np.asarray(getattr(lin, name))
+        np.testing.assert_allclose(np.asarray(getattr(rebuilt, name)), ref, rtol=0,
+                                   atol=1e-12 * max(1.0, np.max(np.abs(ref))), err_msg=name)
 
 
 def _monte_carlo(design, seeds, duration=60.0, settle=5.0):
@@ -118,7 +156,7 @@ def test_monte_carlo_confirms_the_stationary_prediction(tuned):
 
 def test_the_cli_writes_a_design_file_simulate_runs(tmp_path, capsys):
     out = tmp_path / "tuned"
-    assert main(["tune", "--design", "fpl", "--out", str(out)]) == 0
+    assert main(["tune", "--design", "fpl", "--tune-lqg-weights", "--out", str(out)]) == 0
     capsys.readouterr()
     row = json.loads((out / "tuning.json").read_text(encoding="utf-8"))
     assert row["meets_floor"]
@@ -127,4 +165,6 @@ def test_the_cli_writes_a_design_file_simulate_runs(tmp_path, capsys):
     assert not design.spec.ideal_force
     assert design.spec.impedance.target_stiffness == pytest.approx(
         row["parameters"]["target_stiffness [N/m]"]["tuned"], rel=1e-12)
+    assert design.spec.weights["q1"] == pytest.approx(
+        row["parameters"]["q1 [1/m^2]"]["tuned"], rel=1e-12)
     assert main(["simulate", "--design", str(out / "design.toml"), "--duration", "2"]) == 0

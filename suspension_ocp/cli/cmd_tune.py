@@ -69,6 +69,8 @@ def register(sub: Any) -> None:
     tun.add_argument("--allow-fragile", action="store_true",
                      help="also return designs below the margin floor (flagged), and the "
                           "minimum-acceleration design without a floor")
+    tun.add_argument("--tune-lqg-weights", action="store_true",
+                     help="with --design fpl: also tune the LQG's LQR weights q1..q4")
     tun.add_argument("--robust", action="store_true",
                      help="also a design for every vehicle of m_s -30 %% .. +30 %%, "
                           "k_t +/-20 %%")
@@ -103,6 +105,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.design == FPL_DESIGN:
         return run_fpl(args)
+    if args.tune_lqg_weights:
+        from ..exceptions import SuspensionOCPError
+
+        raise SuspensionOCPError("--tune-lqg-weights is an option of --design fpl (the FPL's "
+                                 "LQG); the state-feedback tuner has no LQG (drop it)")
     import math
 
     import numpy as np

@@ -57,7 +57,8 @@ def run_fpl(args: argparse.Namespace) -> int:
             raise SuspensionOCPError(
                 f"{flag} is an option of the state-feedback tuner; --design fpl tunes the "
                 f"FPL design (drop {flag})")
-    from ..studies.fpl_tuning import fpl_tuning
+    from ..control.fpl_linear import FPL_TUNABLE
+    from ..studies.fpl_tuning import TUNABLE, fpl_tuning
     from ..synthesis.lyapunov_gradient import sensitivity_peak_for
     from ..synthesis.margin_floor import MarginFloor
 
@@ -71,7 +72,8 @@ def run_fpl(args: argparse.Namespace) -> int:
     source = vehicle_source(args)
     speed = 10.0 if args.speed is None else args.speed
     log = sys.stderr if args.json else sys.stdout
-    print(f"tuning the FPL (impedance, position gains, washout) on the "
+    what = ", LQR weights q1..q4" if args.tune_lqg_weights else ""
+    print(f"tuning the FPL (impedance, position gains, washout{what}) on the "
           f"{'ideal-force car' if args.loop == 'ideal' else 'car behind the force loop lag'}"
           f"; |S| <= {ms:.4g} for GM {floor.gain_margin_db:g} dB, PM "
           f"{floor.phase_margin_deg:g} deg", file=log)
@@ -81,7 +83,8 @@ def run_fpl(args: argparse.Namespace) -> int:
                             road_class=design_road(args), speed=speed,
                             ideal_force=args.loop == "ideal", force_rms=args.max_force_rms,
                             max_deflection_rms=args.max_deflection_rms,
-                            max_tire_load_rms=args.max_tire_load_rms, max_sensitivity=ms)
+                            max_tire_load_rms=args.max_tire_load_rms, max_sensitivity=ms,
+                            free=TUNABLE if args.tune_lqg_weights else FPL_TUNABLE)
     except InfeasibleDesignError as exc:
         print(f"no tuned FPL: {exc}", file=sys.stderr)
         return 1

@@ -11,8 +11,13 @@ At the operating point (zero error, zero error rate) the fuzzy PID is a PID
 with the gains ``K = K0 (1 + f dK(0, 0))``, ``f = q / K0`` the correction
 fraction (held as ``K0`` changes) and ``dK(0, 0)`` the rule surface at the
 origin: the quantisation factors and the rule bases do not enter the linear
-loop, so they are not parameters here. The LQG block is fixed (its gain is a
-Riccati solution of the design's LQR weights). The integral leak follows the
+loop, so they are not parameters here. The LQG block is fixed unless its gain
+is given as a function of more parameters (``lqg_gain``, e.g. the Riccati
+solution of the LQR weights,
+:func:`~suspension_ocp.synthesis.riccati_gradient.paper_lqr_family`): the
+LQG's command is linear in its gain, ``u = -K xh`` with the current estimate
+``xh = G_x xl + G_y y`` (the Kalman filter, its noise held), so the block's
+output rows become ``-K(p) G_x`` and ``-K(p) G_y``. The integral leak follows the
 washout corner, as the design rules set it
 (:func:`~suspension_ocp.studies.design_rules.fpl_position_gains`).
 
@@ -97,6 +102,7 @@ def fpl_linear_family(
     period: float,
     measured: str = "body_displacement",
     impedance_input: str = "dynamic_tire_load",
+    lqg_gain: ca.Function | None = None,
 ) -> ca.Function:
     """The FPL linearised at its operating point, ``theta -> (A, B, C, D)``.
 
@@ -121,11 +127,17 @@ def fpl_linear_family(
         The output the position loop controls (through the washout).
     impedance_input : str
         The output the impedance reads as ``F_dl``.
+    lqg_gain : casadi.Function, optional
+        ``p -> K`` (1, n), the LQG's state-feedback gain as a function of
+        ``n_p`` more parameters (e.g.
+        :attr:`~suspension_ocp.synthesis.riccati_gradient.RiccatiFamily.gain`);
+        default: the gain ``lqg`` was built with, fixed.
 
     Returns
     -------
     casadi.Function
-        ``fpl_linear(theta[7]) -> (A, B, C, D)``, ``theta`` as :data:`FPL_TUNABLE`.
+        ``fpl_linear(theta) -> (A, B, C, D)``, ``theta`` as :data:`FPL_TUNABLE`
+        (7), followed by the ``n_p`` parameters of ``lqg_gain`` if given.
     """
     check_plant(plant)
     check_controller("lqg", lqg)
@@ -170,13 +182,40 @@ def fpl_linear_family(
     integral = a * xp[0] + T * e
     f_pid = kp * e + ki * integral + kd * d
     xl_next = ca.mtimes(ca.DM(Al), xl) + ca.mtimes(ca.DM(Bl), y)
-    f_lqg = ca.mtimes(ca.DM(Cl), xl) + ca.mtimes(ca.DM(Dl), y)
+    if lqg_gain is None:
+        f_lqg = ca.mtimes(ca.DM(Cl), xl) + ca.mtimes(ca.DM(Dl), y)
+    else:
+        Gx, Gy = _estimate_map(lqg, nl, ny)
+        K = ca.SX.sym("K", 1, nl)
+        f_lqg = -ca.mtimes(K, ca.mtimes(ca.DM(Gx), xl) + ca.mtimes(ca.DM(Gy), y))
     xw_next = a * xw + (1 - a) * y[i_pos]
     xc = ca.vertcat(xi, xp, xl, xw)
     xn = ca.vertcat(xi_next, integral, e, d, xl_next, xw_next)
     u = f_lqg + f_pid
-    return ca.Function(
-        "fpl_linear", [th],
-        [ca.jacobian(xn, xc), ca.jacobian(xn, y), ca.jacobian(u, xc), ca.jacobian(u, y)],
-        ["theta"], ["A", "B", "C", "D"],
-    )
+    blocks = [ca.jacobian(xn, xc), ca.jacobian(xn, y), ca.jacobian(u, xc), ca.jacobian(u, y)]
+    if lqg_gain is None:
+        return ca.Function("fpl_linear", [th], blocks, ["theta"], ["A", "B", "C", "D"])
+    if (not isinstance(lqg_gain, ca.Function) or lqg_gain.n_in() != 1
+            or lqg_gain.size_out(0) != (1, nl)):
+        raise ControllerError(f"lqg_gain must be a casadi Function p -> K of shape (1, {nl}); "
+                              f"got {lqg_gain!r}")
+    inner = ca.Function("fpl_linear_k", [th, K], blocks)
+    n_p = lqg_gain.size1_in(0) * lqg_gain.size2_in(0)
+    full = ca.MX.sym("theta", len(FPL_TUNABLE) + n_p)
+    out = inner(full[:len(FPL_TUNABLE)], ca.reshape(lqg_gain(full[len(FPL_TUNABLE):]), 1, nl))
+    return ca.Function("fpl_linear", [full], list(out), ["theta"], ["A", "B", "C", "D"])
+
+
+def _estimate_map(lqg: Controller, n: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
+    """``G_x, G_y`` of the LQG's current estimate ``xh = G_x xl + G_y y`` (its aux ``x_hat.*``)."""
+    rows = [i for i, a in enumerate(lqg.aux_names) if a.startswith("x_hat.")]
+    if len(rows) != n:
+        raise ControllerError("lqg must log its current estimate (aux x_hat.*), as "
+                              "control.state_feedback.lqg does; got aux "
+                              f"{list(lqg.aux_names)}")
+    xs, ys = ca.SX.sym("xl", n), ca.SX.sym("y", ny)
+    aux = lqg.step(xs, ys, ca.SX(0, 1))[2]
+    xh = ca.vertcat(*[aux[i] for i in rows])
+    jac = ca.Function("estimate_map", [xs, ys], [ca.jacobian(xh, xs), ca.jacobian(xh, ys)])
+    Gx, Gy = (np.array(m, dtype=float) for m in jac(np.zeros(n), np.zeros(ny)))
+    return Gx, Gy

@@ -2,9 +2,13 @@
 
 :func:`fpl_tuning` starts from the FPL the design rules build
 (:func:`~suspension_ocp.studies.designs.build_design`, ``"fpl"``) and tunes
-the parameters the linearised loop sees (:data:`~suspension_ocp.control.fpl_linear.FPL_TUNABLE`:
+the parameters the linearised loop sees (:data:`TUNABLE`:
 the impedance ``m_d, c_d, k_d`` of (35), the position gains ``K_p0, K_i0,
-K_d0`` of (41), the washout corner) by IPOPT on CasADi gradients of the
+K_d0`` of (41), the washout corner, :data:`~suspension_ocp.control.fpl_linear.FPL_TUNABLE`;
+on request, ``free=TUNABLE``, also the LQG's LQR weights ``q1 .. q4`` of (30)-(31),
+:data:`~suspension_ocp.synthesis.riccati_gradient.PAPER_LQR_WEIGHTS`, through the
+Riccati solution differentiated by the implicit function theorem,
+:mod:`~suspension_ocp.synthesis.riccati_gradient`) by IPOPT on CasADi gradients of the
 stationary RMS (:mod:`~suspension_ocp.synthesis.lyapunov_gradient`):
 
 * the plant: the car behind the force loop's lag ``1 / k_p`` (the design's own
@@ -26,9 +30,16 @@ stationary RMS (:mod:`~suspension_ocp.synthesis.lyapunov_gradient`):
   stays within half the travel); the washout below half the body mode (above
   it, it would remove the body motion the position loop controls).
 
-The LQG weights are kept (the LQG gain is a Riccati solution; its derivative
-is not built here) and so are the fuzzy quantisation factors, which do not
-enter the linearised loop (:mod:`~suspension_ocp.control.fpl_linear`).
+The LQG's weights are held by default: freed, they lower the stationary objective by
+a further 0.1 %, but the Monte Carlo of the ideal-force design so tuned gives a body
+acceleration 2 % above the predicted ratio to the rule FPL, outside its interval
+(docs/fpl-tuning.md), so the default design stays the one the time domain confirms.
+Always kept: the LQR's control weight ``r`` (a common factor on ``q1 .. q4`` and
+``r`` leaves the gain unchanged, so ``r`` adds nothing to the four), the
+Kalman filter (its noise intensities are physical: the road class's velocity
+intensity and the sensors' noise, not design weights), and the fuzzy
+quantisation factors, which do not enter the linearised loop
+(:mod:`~suspension_ocp.control.fpl_linear`).
 """
 
 from __future__ import annotations
@@ -61,11 +72,17 @@ from ..synthesis.lyapunov_gradient import (
     tune_parameters,
 )
 from ..synthesis.margins import Margins, loop_margins
+from ..synthesis.riccati_gradient import PAPER_LQR_WEIGHTS, paper_lqr_family
 from ..validation import check_number
 from . import design_rules as rules
 from .designs import IDEAL_PERIOD, OUTER_PERIOD, Design, build_design
 
-__all__ = ["FPLTuning", "fpl_tuning", "tune_fpl", "INDICATORS", "DEFAULT_MAX_SENSITIVITY"]
+__all__ = ["FPLTuning", "fpl_tuning", "tune_fpl", "INDICATORS", "DEFAULT_MAX_SENSITIVITY",
+           "TUNABLE"]
+
+TUNABLE = FPL_TUNABLE + PAPER_LQR_WEIGHTS
+"""The tuned parameters, SI units: the FPL block's (impedance, position gains, washout) and
+the LQG's LQR weights ``q1 .. q4``."""
 
 INDICATORS = ("body_accel", "suspension_deflection", "dynamic_tire_load")
 """The three RMS indicators whose mean ratio to passive is the tuning objective."""
@@ -83,12 +100,12 @@ class FPLTuning:
     Attributes
     ----------
     design : Design
-        The tuned FPL (same vehicle, actuator, road, speed, LQR weights and
-        force-loop gain as ``start``).
+        The tuned FPL (same vehicle, actuator, road, speed, LQR control
+        weight ``r`` and force-loop gain as ``start``; its ``q1 .. q4`` tuned).
     start : Design
         The FPL of the design rules (the impedance by (37)-(38)).
     parameter_names : tuple of str
-        :data:`~suspension_ocp.control.fpl_linear.FPL_TUNABLE` (SI units).
+        :data:`TUNABLE` (SI units).
     start_values, tuned_values : ndarray
         The parameters before and after.
     plant : LinearSystem
@@ -177,9 +194,9 @@ def fpl_tuning(
     max_sensitivity: float = DEFAULT_MAX_SENSITIVITY,
     parameter_range: float = 100.0,
     free: Sequence[str] | None = None,
-    max_iterations: int = 200,
+    max_iterations: int = 500,
 ) -> FPLTuning:
-    """Tune the FPL's impedance, position gains and washout by IPOPT on Lyapunov gradients.
+    """Tune the FPL's impedance, position gains, washout and LQR weights by IPOPT.
 
     See the module docstring for the plant, objective and constraints.
 
@@ -209,12 +226,16 @@ def fpl_tuning(
     parameter_range : float
         Each parameter stays within ``[start / range, start * range]`` (-), ``> 1``.
     free : sequence of str, optional
-        The parameters tuned, names of
-        :data:`~suspension_ocp.control.fpl_linear.FPL_TUNABLE` with or without
-        their units (e.g. the impedance alone: ``("target_mass", "target_damping",
-        "target_stiffness")``); the others keep the rule's values. Default all.
+        The parameters tuned, names of :data:`TUNABLE` with or without their
+        units (e.g. the impedance alone: ``("target_mass", "target_damping",
+        "target_stiffness")``; all eleven, the LQG's weights too: :data:`TUNABLE`);
+        the others keep the start's values. Default the FPL block's,
+        :data:`~suspension_ocp.control.fpl_linear.FPL_TUNABLE`: freed, the LQG's
+        weights lower the stationary objective by 0.1 % more, but the Monte Carlo
+        of that design does not confirm the predicted gain (docs/fpl-tuning.md).
     max_iterations : int
-        IPOPT's iteration limit.
+        IPOPT's iteration limit (the eleven parameters take about 170-260
+        iterations on the paper's truck; the seven of the FPL block 30-70).
 
     Returns
     -------
@@ -243,11 +264,28 @@ def fpl_tuning(
                          process_noise=road_velocity_intensity(spec.road_class, speed))
     block = lqg(qc, lqr_result=paper_lqr(car, **spec.weights), kalman_result=kf, period=period,
                 force_limit=limit, name="lqg")
-    family = fpl_linear_family(qc, lqg=block, gains=spec.position_gains, period=period)
-    theta0 = fpl_parameter_vector(spec.impedance, spec.position_gains, spec.washout_frequency)
+    names = [n.split(" [")[0] for n in TUNABLE]
+    wanted = [str(n).split(" [")[0] for n in (FPL_TUNABLE if free is None else free)]
+    unknown = [n for n in wanted if n not in names]
+    if unknown or not wanted:
+        raise ParameterError(f"free must name some of {', '.join(names)}; got {list(free)}")
+    n_fpl = len(FPL_TUNABLE)
+    tune_lqg = any(n in wanted for n in names[n_fpl:])
+    theta0 = np.concatenate([
+        fpl_parameter_vector(spec.impedance, spec.position_gains, spec.washout_frequency),
+        [spec.weights[k] for k in ("q1", "q2", "q3", "q4")]])
+    if tune_lqg and np.any(theta0 <= 0.0):  # x = log(theta / theta0) needs every start > 0
+        raise ParameterError(
+            f"the start's LQR weights {spec.weights} hold a zero; the tuning scales each "
+            "parameter logarithmically: give every q1 .. q4 > 0 (e.g. 1e-12 times the others)")
+    # held LQG weights: the fixed-gain family, no Riccati solve in the graph
+    n_nlp = theta0.size if tune_lqg else n_fpl
+    family = fpl_linear_family(
+        qc, lqg=block, gains=spec.position_gains, period=period,
+        lqg_gain=paper_lqr_family(car, **spec.weights).gain if tune_lqg else None)
     road = dict(roughness=spec.road_class, speed=speed)
     loop = parametric_loop(road_shaped_plant(plant, **road), family, period=period,
-                           theta0=theta0)
+                           theta0=theta0[:n_nlp])
     passive = sampled_closed_loop_rms(plant, np.zeros((1, plant.n_states)), period=period,
                                       **road)
     start_rms = controller_rms(plant, start.margin_controller.linearize(), **road)
@@ -265,17 +303,10 @@ def fpl_tuning(
     lower[2] = theta0[2]  # k_d of (37)-(38): the least stiffness keeping z_sd in range
     upper[6] = min(upper[6], 0.5 * passive_body_mode_hz(v))
     upper[6] = max(upper[6], theta0[6])
-    if free is not None:
-        names = [n.split(" [")[0] for n in FPL_TUNABLE]
-        wanted = [str(n).split(" [")[0] for n in free]
-        unknown = [n for n in wanted if n not in names]
-        if unknown or not wanted:
-            raise ParameterError(f"free must name some of {', '.join(names)}; got {list(free)}")
-        for i, n in enumerate(names):
-            if n not in wanted:
-                lower[i] = upper[i] = theta0[i]
+    held = np.array([n not in wanted for n in names])
+    lower[held] = upper[held] = theta0[held]
     result = tune_parameters(
-        loop, theta0=theta0, lower=lower, upper=upper,
+        loop, theta0=theta0[:n_nlp], lower=lower[:n_nlp], upper=upper[:n_nlp],
         objective={q: 1.0 / (len(INDICATORS) * passive[q]) for q in INDICATORS},
         bounds=bounds, max_sensitivity=max_sensitivity, max_iterations=max_iterations)
     if not result.success:
@@ -286,7 +317,9 @@ def fpl_tuning(
             f"{bounds}); relax a bound, "
             "raise --force-rms or max_sensitivity"
         )
-    th = result.theta
+    th = np.concatenate([result.theta, theta0[n_nlp:]])
+    weights = dict(spec.weights, **dict(zip(("q1", "q2", "q3", "q4"), map(float, th[7:]),
+                                            strict=True)))
     imp = ImpedanceParams(target_mass=th[0], target_damping=th[1], target_stiffness=th[2])
     g0 = spec.position_gains
 
@@ -301,18 +334,19 @@ def fpl_tuning(
         integral_leak_frequency=th[6])
     tuned = build_design("fpl", vehicle=v, actuator=spec.actuator, speed=speed,
                          road_class=spec.road_class, ideal_force=ideal_force,
-                         weights=spec.weights, impedance=imp, position_gains=gains,
+                         weights=weights, impedance=imp, position_gains=gains,
                          washout_frequency=th[6],
                          force_loop_gain=None if ideal_force else spec.force_loop_gain)
     tuned = dataclasses.replace(tuned, notes=tuned.notes + (
-        f"FPL impedance, position gains and washout tuned by IPOPT on Lyapunov gradients "
+        f"FPL impedance, position gains, washout{' and LQR weights q1..q4' if tune_lqg else ''}"
+        f" tuned by IPOPT on Lyapunov gradients "
         f"(mean RMS ratio to passive {_mean_ratio(start_rms, passive):.4f} -> "
         f"{_mean_ratio(result.rms, passive):.4f}, force RMS budget {budget:.4g} N, |S| <= "
         f"{max_sensitivity:g})",))
     tuned_lin = tuned.margin_controller.linearize()
     tuned_rms = controller_rms(plant, tuned_lin, **road)
     return FPLTuning(
-        design=tuned, start=start, parameter_names=FPL_TUNABLE, start_values=theta0,
+        design=tuned, start=start, parameter_names=TUNABLE, start_values=theta0,
         tuned_values=th, plant=plant, passive_rms=passive, start_rms=start_rms,
         tuned_rms=tuned_rms, start_objective=_mean_ratio(start_rms, passive),
         tuned_objective=_mean_ratio(tuned_rms, passive), bounds=bounds,
