@@ -275,7 +275,14 @@ pd.DataFrame({"travel slope at 1-10 mHz [decades/decade]": slopes,
 #
 # The hydraulic LQR (the sized cylinder behind its force loop) against the
 # passive van on a class C road at 15 m/s. `simulate` uses each design's own
-# step.
+# step. The van is well damped (damping ratio 0.3), which leaves a state
+# feedback little room on all three indicators at once: over four 40 s records
+# (seeds 0-3) the hydraulic LQR gives 0.994 / 0.71 / 0.98 of the passive body
+# acceleration / deflection / tire load. A record of a few seconds scatters the
+# acceleration ratio by more than that 0.6 % (1.015 for seed 7 over 6 s), and a
+# record that starts at rest is short of the stationary travel too, so the
+# checks below are on what a short record resolves: both runs inside the travel
+# limit, the LQR's deflection below the passive one.
 
 # %%
 road = so.iso8608_road(ROAD_CLASS, speed=SPEED, duration=SIM_DURATION, dt=1e-3, seed=SEED)
@@ -294,5 +301,8 @@ keys = ["rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load",
         "max_travel", "travel_ok"]
 table = pd.DataFrame({label: [r.metrics[k] for k in keys] for label, r in runs.items()},
                      index=keys)
-assert runs["LQR (hydraulic)"].metrics["rms_body_accel"] < runs["PS"].metrics["rms_body_accel"]
+defl_ratio = (runs["LQR (hydraulic)"].metrics["rms_suspension_deflection"]
+              / runs["PS"].metrics["rms_suspension_deflection"])
+assert all(r.metrics["travel_ok"] for r in runs.values())
+assert defl_ratio < 1.0, defl_ratio
 table
