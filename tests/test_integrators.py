@@ -19,7 +19,7 @@ import scipy.linalg
 
 from suspension_ocp.control.base import make_controller
 from suspension_ocp.control.passive import passive
-from suspension_ocp.exceptions import DivergenceError, SimulationError
+from suspension_ocp.exceptions import DivergenceError, SimulationError, SuspensionOCPError
 from suspension_ocp.models.plant import Plant
 from suspension_ocp.models.quarter_car import quarter_car
 from suspension_ocp.road import bump_road, flat_road
@@ -82,6 +82,56 @@ def test_convergence_order_on_a_nonlinear_ode(integrator, order):
     slopes = np.diff(np.log2(errors)) * -1.0
     # The measured slope of log(error) against log(step) is the method's order.
     assert np.all(np.abs(slopes - order) < 0.25), slopes
+
+
+def test_ros2w_keeps_order_two_with_a_partial_block():
+    # A W-method keeps its order for any matrix: the Jacobian of x1 alone still gives 2
+    plant = dataclasses.replace(_nonlinear_plant(), stiff_states=(0,))
+    t_end = 1.0
+    exact = np.array([1.0 / (1.0 + t_end), 1.0 + t_end, math.sin(t_end)])
+    errors = []
+    for n in (20, 40, 80, 160):
+        x = _integrate(plant_step(plant, t_end / n, "ros2w"), [1.0, 1.0, 0.0], n, t_end / n)
+        errors.append(np.max(np.abs(x - exact)))
+    slopes = np.diff(np.log2(errors)) * -1.0
+    assert np.all(np.abs(slopes - 2) < 0.25), slopes
+
+
+def test_ros2w_on_every_state_is_ros2():
+    plant = dataclasses.replace(_nonlinear_plant(), stiff_states=(0, 1, 2))
+    x, u, z = [0.7, 1.3, -0.2], [0.0], [0.4, 1.0]
+    for h in (1e-3, 0.1):
+        full = np.array(plant_step(plant, h, "ros2")(x, u, z)).ravel()
+        block = np.array(plant_step(plant, h, "ros2w")(x, u, z)).ravel()
+        np.testing.assert_allclose(block, full, rtol=1e-14, atol=1e-15)
+
+
+def test_ros2w_is_l_stable_in_its_block_and_heun_outside_it():
+    # x0' = lam x0 in the block, x1' = -x1 + x0 outside: a step multiplies x0 by R(h lam) of
+    # ROS2 and, with x0 = 0, x1 by Heun's 1 + z + z^2/2 (z = -h): the W-method's matrix is
+    # the identity outside the block
+    lam, h = -1e6, 1e-2
+    x = ca.SX.sym("x", 2)
+    plant = _plant("split", lambda x, u, w: ca.vertcat(lam * x[0], -x[1] + x[0]), x, 2)
+    plant = dataclasses.replace(plant, stiff_states=(0,))
+    step = plant_step(plant, h, "ros2w")
+    got = np.array(step([1.0, 0.0], [0.0], [0.0, 0.0])).ravel()
+    assert got[0] == pytest.approx(_ros2_stability_function(h * lam), rel=1e-9)
+    slow = np.array(step([0.0, 1.0], [0.0], [0.0, 0.0])).ravel()
+    assert slow[0] == 0.0
+    assert slow[1] == pytest.approx(1.0 - h + h**2 / 2, rel=1e-14)
+    # the full-Jacobian ROS2 damps the slow state by its own R(-h) instead
+    full = np.array(plant_step(plant, h, "ros2")([0.0, 1.0], [0.0], [0.0, 0.0])).ravel()
+    assert full[1] == pytest.approx(_ros2_stability_function(-h), rel=1e-12)
+    # outside its block it is explicit: the same stiff mode there diverges
+    bad = dataclasses.replace(plant, stiff_states=(1,))
+    assert abs(np.array(plant_step(bad, h, "ros2w")([1.0, 0.0], [0.0], [0.0, 0.0]))[0, 0]) > 1e6
+
+
+@pytest.mark.parametrize("block", [(), (0, 0), (5,), (-1,), (0.5,), (True,)])
+def test_a_bad_stiff_block_is_refused(block):
+    with pytest.raises(SuspensionOCPError, match="stiff_states must be distinct state indices"):
+        dataclasses.replace(_nonlinear_plant(), stiff_states=block)
 
 
 def test_ros2_integrates_a_road_height_term_exactly():
@@ -227,8 +277,13 @@ def test_auto_resolves_by_linearity_and_bad_requests_raise(hplant):
     assert is_linear(_affine_copy(qc)) and has_exact_steps(_affine_copy(qc))
     assert not is_linear(hplant) and not has_exact_steps(hplant)
     assert resolve_integrator(qc, "auto") == "exact"
-    assert resolve_integrator(hplant, "auto") == "ros2"
+    # the hydraulic plant declares its stiff block: the W-method on it
+    assert hplant.stiff_states == (2, 3, 4, 5, 6)
+    assert resolve_integrator(hplant, "auto") == "ros2w"
+    assert resolve_integrator(hplant, "ros2") == "ros2"
     assert resolve_integrator(qc, "rk4") == "rk4"
+    with pytest.raises(SimulationError, match="stiff_states"):
+        resolve_integrator(qc, "ros2w")
     with pytest.raises(SimulationError, match="integrator must be one of"):
         resolve_integrator(qc, "euler")
     with pytest.raises(SimulationError, match="affine"):
@@ -270,6 +325,12 @@ def test_ros2_stays_finite_and_accurate_where_rk4_diverges(hplant):
     swing = np.abs(ref.states[:, :4]).max(axis=0)
     assert np.all(np.abs(half.states[:, :4] - ref.states[::5, :4]).max(axis=0) < 0.03 * swing)
     assert half.signal("check_valve_flow").max() == pytest.approx(
+        ref.signal("check_valve_flow").max(), rel=0.03)
+    # the stiff-block W-method, the default on this plant: the same accuracy at 0.5 ms
+    block = simulate(hplant, ctrl, road, dt=5e-4, integrator="ros2w")
+    assert block.metadata["integrator"] == "ros2w"
+    assert np.all(np.abs(block.states[:, :4] - ref.states[::5, :4]).max(axis=0) < 0.03 * swing)
+    assert block.signal("check_valve_flow").max() == pytest.approx(
         ref.signal("check_valve_flow").max(), rel=0.03)
 
 

@@ -34,7 +34,7 @@ def fpl():
 
 def test_the_chosen_step_meets_the_tolerance_on_records_that_are_not_the_probe(fpl):
     choice = choose_step(fpl.plant, fpl.controller)
-    assert fpl.dt == choice.dt and choice.integrator == "ros2"
+    assert fpl.dt == choice.dt and choice.integrator == "ros2w"
     assert fpl.controller.tick_period / choice.dt == round(fpl.controller.tick_period / choice.dt)
     # Other records than the probe's (1 s, seed 8608, bump at 0.3 s), at the design speed
     # the choice is made for: Table 5's class C seed over 4 s, the bump met at 1.2 s of 3 s.
@@ -147,7 +147,7 @@ def test_cli_simulate_takes_a_step_and_an_integrator(capsys):
         return json.loads(capsys.readouterr().out)
 
     chosen = run()
-    assert chosen["settings"]["integrator"] == "ros2" and chosen["settings"]["dt"] == 5e-4
+    assert chosen["settings"]["integrator"] == "ros2w" and chosen["settings"]["dt"] == 5e-4
     ref = run("--integrator", "rk4", "--dt", "1e-4")
     assert ref["settings"]["integrator"] == "rk4" and ref["settings"]["dt"] == 1e-4
     for key in INDICATORS:  # the design's chosen step against RK4 at 0.1 ms

@@ -58,8 +58,10 @@ def register(sub: Any, design_names: Sequence[str]) -> None:
                      help="keep every K-th plant step of the time series (--save, --plot) "
                           "and compute the metrics from those samples; default 1 (all)")
     sim.add_argument("--integrator", default="auto", choices=INTEGRATORS,
-                     help="plant integrator: auto (exact where the plant is linear, ros2 "
-                          "otherwise), rk4, ros2 (L-stable Rosenbrock), exact")
+                     help="plant integrator: auto (exact where the plant is linear, ros2w "
+                          "on the hydraulic plant, ros2 otherwise), rk4, ros2 (L-stable "
+                          "Rosenbrock), ros2w (ROS2 with the Jacobian of the stiff hydraulic "
+                          "states only), exact")
     sim.add_argument("--ideal-force", action="store_true", default=None,
                      help="drive an ideal force actuator instead of the hydraulic cylinder")
     sim.add_argument("--sensor-noise", type=noise_spec, default=None, metavar="NAME=STD,...",

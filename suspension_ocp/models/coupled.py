@@ -201,6 +201,12 @@ def hydraulic_quarter_car(
         params={"vehicle": vehicle, "actuator": actuator, "operating_point": op,
                 "tire": tire},
         state_scale=scale,
+        # the velocities, the spool and the pressures: the check valves', orifices' and
+        # oil column's modes live in this block; the displacements enter through springs,
+        # the tire, the bump stops and the chamber volumes, slow at the tick
+        stiff_states=tuple(HYDRAULIC_STATES.index(n) for n in HYDRAULIC_STATES
+                           if n.startswith(("body_velocity", "wheel_velocity")))
+        + tuple(range(len(QUARTER_CAR_STATES), len(HYDRAULIC_STATES))),
         notes=(
             f"tire model: {tire}",
             "the cylinder carries F_0 = share*m_s*g statically; actuator_force is the "

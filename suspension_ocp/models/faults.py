@@ -79,6 +79,7 @@ def _switched(plant: Plant, start: float, after: Any, name: str, note: str,
         notes=plant.notes + (note,),
         disturbance_names=plant.disturbance_names,
         state_scale=np.append(plant.state_scale, 1.0),
+        stiff_states=plant.stiff_states,
     )
 
 

@@ -71,6 +71,13 @@ class Plant:
         quarter car inside its bump stops, with the tire on the road). Exact
         integration uses it; None (default) for a plant that is affine everywhere
         or nowhere.
+    stiff_states : tuple of int, optional
+        Indices of the states that carry the plant's stiff modes (the hydraulic
+        plant's spool and chamber pressures: check valves opening, orifices near
+        zero drop, leakage), where the other states' modes are slow at the
+        controller's tick. The ``"ros2w"`` integrator evaluates the Jacobian of
+        this block only (:mod:`~suspension_ocp.sim.integrators`). None (default):
+        no block declared, every integrator treats all states alike.
     jacobians : casadi.Function
         ``(x, u, w) -> (A, B, E, C, D, F)``, the Jacobians of ``dynamics`` in
         ``x``, ``u``, ``w`` and of ``outputs`` in ``x``, ``u``, ``w``; built from
@@ -90,6 +97,7 @@ class Plant:
     disturbance_names: tuple[str, ...] = ROAD_SIGNALS
     state_scale: np.ndarray | None = None
     linear_region: ca.Function | None = None
+    stiff_states: tuple[int, ...] | None = None
     jacobians: ca.Function = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -117,6 +125,16 @@ class Plant:
                 f"> 0 (a typical magnitude per state, in its unit); got {scale}"
             )
         object.__setattr__(self, "state_scale", scale)
+        if self.stiff_states is not None:
+            block = tuple(self.stiff_states)
+            if (not block or len(set(block)) != len(block)
+                    or any(not isinstance(i, (int, np.integer)) or isinstance(i, bool)
+                           or not 0 <= i < self.n_states for i in block)):
+                raise SuspensionOCPError(
+                    f"plant {self.name!r}: stiff_states must be distinct state indices in "
+                    f"0..{self.n_states - 1} (at least one), or None; got {self.stiff_states!r}"
+                )
+            object.__setattr__(self, "stiff_states", tuple(sorted(int(i) for i in block)))
 
     @property
     def n_states(self) -> int:

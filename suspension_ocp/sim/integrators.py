@@ -36,13 +36,29 @@ differentiable, and each is selected by name (:data:`INTEGRATORS`):
     so the check valves' and orifices' C2 smoothing
     (:mod:`~suspension_ocp.models.hydraulic.smoothing`) is differentiated, not
     approximated.
+``"ros2w"``
+    The same ROS2 formulas used as a W-method whose matrix is the Jacobian of
+    the plant's stiff block only (:attr:`~suspension_ocp.models.plant.Plant.stiff_states`:
+    on the hydraulic plant the two velocities, the spool and the two chamber
+    pressures): ``A`` is ``df_i/dx_j`` for ``i, j`` in the block and zero
+    elsewhere. The method is then implicit (L-stable) in the check-valve and
+    orifice modes and in the hydraulic mode, which live in that block, and
+    explicit (Heun's method) in the displacements, which enter through slow
+    stiffnesses (springs, tire, bump stops, chamber volumes). Still order 2 (a
+    W-method keeps its order for any ``A``) and still a smooth, differentiable
+    step. The displacement columns are the costly part of the Jacobian (the
+    bump stops' and chamber volumes' smoothing): without them a truck FPL frame
+    takes 4881 operations instead of 8346, and the step the accuracy check picks
+    for the FPL and the LQR is 0.5 ms instead of 0.25 ms (docs/simulation.md).
+    A plant whose stiff modes reach the displacements needs ``"ros2"``.
 ``"exact"``
     For plants whose dynamics are affine in ``(x, u, w)`` (the ideal-force
     quarter car): the exact solution over the step for the held command and
     the linear road, ``x_next = Phi x + Gamma [u, z_r, dz_r, 1]`` from one
     matrix exponential computed once (:func:`exact_step`). Exact at any step.
 ``"auto"``
-    ``"exact"`` for an affine plant (:func:`is_linear`), ``"ros2"`` otherwise
+    ``"exact"`` for an affine plant (:func:`is_linear`), ``"ros2w"`` for a
+    plant that declares a stiff block, ``"ros2"`` otherwise
     (:func:`resolve_integrator`); the simulator records what it picked.
 
 :func:`plant_stepper` returns the integrator as a :class:`PlantStepper`: a
@@ -83,7 +99,7 @@ __all__ = [
     "exact_transition",
 ]
 
-INTEGRATORS = ("auto", "rk4", "ros2", "exact")
+INTEGRATORS = ("auto", "rk4", "ros2", "ros2w", "exact")
 """Names accepted by ``integrator=``: see the module docstring."""
 
 ROS2_GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
@@ -184,13 +200,14 @@ def resolve_integrator(plant: Plant, integrator: str) -> str:
     Returns
     -------
     str
-        ``"rk4"``, ``"ros2"`` or ``"exact"``.
+        ``"rk4"``, ``"ros2"``, ``"ros2w"`` or ``"exact"``.
 
     Raises
     ------
     SimulationError
-        For an unknown name, or ``"exact"`` on a plant that is neither affine nor
-        affine in a declared region.
+        For an unknown name, ``"exact"`` on a plant that is neither affine nor
+        affine in a declared region, or ``"ros2w"`` on a plant without
+        ``stiff_states``.
     """
     if not isinstance(integrator, str) or integrator not in INTEGRATORS:
         raise SimulationError(
@@ -198,7 +215,14 @@ def resolve_integrator(plant: Plant, integrator: str) -> str:
             f"{integrator!r}"
         )
     if integrator == "auto":
-        return "exact" if has_exact_steps(plant) else "ros2"
+        if has_exact_steps(plant):
+            return "exact"
+        return "ros2" if plant.stiff_states is None else "ros2w"
+    if integrator == "ros2w" and plant.stiff_states is None:
+        raise SimulationError(
+            f"integrator='ros2w' needs a plant that declares its stiff states "
+            f"(Plant.stiff_states); {plant.name!r} declares none; use integrator='ros2'"
+        )
     if integrator == "exact" and not has_exact_steps(plant):
         raise SimulationError(
             f"integrator='exact' needs a plant whose dynamics are affine in (x, u, w); "
@@ -320,7 +344,9 @@ def _lu_solve(lu: _SparseLU, rhs: Any) -> Any:
     return ca.vertcat(*(x[k] for k in range(len(lu.order))))
 
 
-def _ros2_stepper(plant: Plant, dt: float) -> PlantStepper:
+def _ros2_stepper(plant: Plant, dt: float, block: tuple[int, ...] | None = None,
+                  name: str = "ros2") -> PlantStepper:
+    """ROS2 with the Jacobian of all states (``block=None``) or of ``block`` only."""
     f = plant.dynamics
     n = plant.n_states
     s = np.asarray(plant.state_scale, float)
@@ -328,11 +354,18 @@ def _ros2_stepper(plant: Plant, dt: float) -> PlantStepper:
     scale = ca.DM(s)
     xs, us, zs = _symbols(plant)
     fx = plant.dynamics(xs, us, zs)
+    a = ca.jacobian(fx, xs) * ca.DM(s[None, :] / s[:, None])
+    f_z = ca.jacobian(fx, zs[0]) / ca.DM(s)
+    if block is not None:
+        # W-method: the block's rows and columns of A (and its rows of the road column);
+        # the rest of W = I - gamma h A is the identity, Heun's method there
+        keep = np.zeros((n, 1))
+        keep[list(block)] = 1.0
+        a = a * ca.DM(keep @ keep.T)
+        f_z = f_z * ca.DM(keep)
+        a, f_z = ca.sparsify(a), ca.sparsify(f_z)
     # The scaled Jacobian S^-1 A S and the road-height column S^-1 f_z, as one Function.
-    jac = ca.Function("ros2_jacobian", [xs, us, zs], [
-        ca.jacobian(fx, xs) * ca.DM(s[None, :] / s[:, None]),
-        ca.jacobian(fx, zs[0]) / ca.DM(s),
-    ])
+    jac = ca.Function(f"{name}_jacobian", [xs, us, zs], [a, f_z])
     # The matrix has the Jacobian's few nonzeros (29 of 49 on the hydraulic car): a
     # sparse LU on them in a fill-reducing order costs a quarter of a dense QR and
     # its two solves (about 200 operations a step instead of 820).
@@ -351,7 +384,16 @@ def _ros2_stepper(plant: Plant, dt: float) -> PlantStepper:
         k2 = solve(ctx, f(x + dt * scale * k1, u, _road(z, dt)) / scale - 2 * k1 - road_term)
         return x + dt * scale * (1.5 * k1 + 0.5 * k2)
 
-    return PlantStepper("ros2", dt, prepare, advance)
+    return PlantStepper(name, dt, prepare, advance)
+
+
+def _ros2w_stepper(plant: Plant, dt: float) -> PlantStepper:
+    if plant.stiff_states is None:
+        raise SimulationError(
+            f"integrator='ros2w' needs Plant.stiff_states; {plant.name!r} declares none; "
+            "use integrator='ros2'"
+        )
+    return _ros2_stepper(plant, dt, plant.stiff_states, "ros2w")
 
 
 def _affine_parts(plant: Plant) -> tuple[np.ndarray, ...]:
@@ -438,7 +480,8 @@ def _exact_stepper(plant: Plant, dt: float) -> PlantStepper:
     return PlantStepper("exact", dt, stiff.prepare, advance)
 
 
-_STEPPERS = {"rk4": _rk4_stepper, "ros2": _ros2_stepper, "exact": _exact_stepper}
+_STEPPERS = {"rk4": _rk4_stepper, "ros2": _ros2_stepper, "ros2w": _ros2w_stepper,
+             "exact": _exact_stepper}
 
 
 def plant_stepper(plant: Plant, dt: float, integrator: str = "auto") -> PlantStepper:

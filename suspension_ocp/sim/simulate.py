@@ -265,7 +265,7 @@ def loop_engine(plant: Plant, controller: Controller, dt: float, n_sub: int, *,
     compile : bool or str
         ``True``, ``False`` or ``"auto"`` (:func:`~suspension_ocp.sim.compile.check_compile`).
     integrator : str
-        Plant integrator, resolved (``"rk4"``, ``"ros2"`` or ``"exact"``).
+        Plant integrator, resolved (``"rk4"``, ``"ros2"``, ``"ros2w"`` or ``"exact"``).
 
     Returns
     -------
@@ -480,8 +480,8 @@ def _run_noise(plant: Plant, sensor_noise: Mapping[str, float] | None,
 
 def _failure(failed_at: int, dt: float, integrator: str) -> SimulationError:
     """The error of a run whose state became non-finite at plant step ``failed_at``."""
-    hint = ("integrator='ros2' (stiff-stable) or a smaller dt" if integrator == "rk4"
-            else "a smaller dt")
+    hint = ("integrator='ros2' (stiff-stable) or a smaller dt"
+            if integrator in ("rk4", "ros2w") else "a smaller dt")
     return SimulationError(
         f"integration failed at t = {failed_at * dt:.6g} s: the state became NaN or inf "
         f"(integrator {integrator!r}, dt = {dt} s); try {hint}, or check the parameters"
@@ -610,9 +610,10 @@ def simulate(
         ``metadata["step_choice"]``). A step below :data:`MIN_STEP` warns.
     integrator : str
         Plant integrator (:data:`~suspension_ocp.sim.integrators.INTEGRATORS`):
-        ``"auto"`` (default: ``"exact"`` for an affine plant, ``"ros2"``
-        otherwise), ``"rk4"``, ``"ros2"`` or ``"exact"``; the one used is
-        ``metadata["integrator"]``.
+        ``"auto"`` (default: ``"exact"`` for an affine plant, ``"ros2w"`` for
+        one that declares its stiff states, the hydraulic plant, ``"ros2"``
+        otherwise), ``"rk4"``, ``"ros2"``, ``"ros2w"`` or ``"exact"``; the one
+        used is ``metadata["integrator"]``.
     duration : float, optional
         Simulated time (s); default the road's duration. It is rounded down
         to a whole number of controller periods.

@@ -88,7 +88,8 @@ class StepChoice:
     dt : float
         The chosen plant step (s).
     integrator : str
-        The integrator it was checked with (``"rk4"``, ``"ros2"``, ``"exact"``).
+        The integrator it was checked with (``"rk4"``, ``"ros2"``, ``"ros2w"``,
+        ``"exact"``).
     tolerance : float
         Largest relative change of an indicator allowed when the step is halved.
     probe : str
@@ -245,6 +246,13 @@ def choose_step(
              f"{PROBE_SEED}), and the 0.11 m bump at {PROBE_BUMP_ONSET:g} s")
     if used == "exact":
         return StepChoice(period, used, tolerance, "none (exact integrator)")
+    return _ladder(plant, controller, used, tolerance, speed, probe)
+
+
+def _ladder(plant: Plant, controller: Controller, used: str, tolerance: float, speed: float,
+            probe: str) -> StepChoice:
+    """The convergence check of one integrator (module docstring); cached."""
+    period = controller.tick_period
     key = _key(plant, controller, used, tolerance, speed)
     if key in _CHOICES:
         return _CHOICES[key]
@@ -279,7 +287,8 @@ def choose_step(
         f"indicator by more than {tolerance:.2%} (or the run diverged) at every step tried "
         f"({tried}; the ladder stops at {MIN_STEP:g} s). About the plant: "
         f"{_stiff_mode(plant)}. Options: "
-        + ("integrator='ros2' (L-stable: takes any stiffness), " if used == "rk4" else "")
+        + ("integrator='ros2' (L-stable in every state: takes any stiffness), "
+           if used in ("rk4", "ros2w") else "")
         + "dt=... to run at a step of your choosing (below 1e-5 s it warns), or a looser "
         "tolerance=..."
     )
