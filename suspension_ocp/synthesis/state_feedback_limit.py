@@ -80,6 +80,13 @@ _SDP_EPS = 1e-8  # strictness margin of the Lyapunov LMI, in scaled (order-one) 
 # (relative, on the worst variance ratio) for the result to be trusted.
 _AGREEMENT_RTOL = 1e-3
 _DEFAULT_SOLVER = "CLARABEL"
+# Clarabel's default gaps (1e-8) leave the gain 1e-3 off the optimum along the flat
+# directions of the minimax (the truck's non-binding tire load): at 1e-10 the gain is the
+# dual weights' LQR gain to 6e-5 (tests), 1e-11 ends "inaccurate".
+_SOLVER_OPTIONS = {
+    "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
+                 "tol_ktratio": 1e-10},
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -340,7 +347,7 @@ def state_feedback_limit(
         with warnings.catch_warnings():
             # an inaccurate status is judged below by the independent evaluation
             warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-            problem.solve(solver=solver_name)
+            problem.solve(solver=solver_name, **_SOLVER_OPTIONS.get(solver_name, {}))
     except cp.error.SolverError as exc:
         raise SynthesisError(
             f"the state-feedback limit LMI failed in solver {solver_name} ({exc}); "
