@@ -62,6 +62,7 @@ from .synthesis.margin_floor import MarginFloor
 from .synthesis.margin_h2 import margin_h2_design
 from .synthesis.margin_pareto import margin_pareto_front
 from .synthesis.margins import loop_margins, margin_check, robust_margins
+from .synthesis.state_feedback_limit import StateFeedbackLimit, state_feedback_limit
 from .version import __version__
 
 __all__ = [
@@ -110,6 +111,8 @@ __all__ = [
     "pareto_front",
     "inverse_lqr",
     "search_lqr_weights",
+    "state_feedback_limit",
+    "StateFeedbackLimit",
     "with_actuator_lag",
     "VehiclePolytope",
     "MarginFloor",
