@@ -216,8 +216,8 @@ def _check_attained(sys: LinearSystem, ch: Any, names: tuple[str, ...]) -> None:
     if all(not np.any(ch.d[k]) for k in names):
         raise SynthesisError(
             f"indicators {names!r}: none of them sees the force (no feedthrough), so nothing "
-            "weighs it and the limit is approached only by gains without bound (a rigid "
-            "suspension); include body_accel"
+            "weighs it and the limit is approached only by gains without bound (for the "
+            "deflection, a rigid suspension); include body_accel"
         )
     if len(names) == 1:
         name = names[0]
@@ -229,8 +229,8 @@ def _check_attained(sys: LinearSystem, ch: Any, names: tuple[str, ...]) -> None:
             raise SynthesisError(
                 f"indicators {names!r}: the force cancels {name} exactly (K = c / d) but "
                 f"leaves modes at {where} rad/s undamped (zeros of the channel on the "
-                "imaginary axis), so its limit 0 is approached only by gains that are never "
-                f"stationary; add {other}"
+                "imaginary axis), so its limit 0 is approached only by gains whose closed loop "
+                f"tends to marginal stability; add {other}"
             )
 
 
