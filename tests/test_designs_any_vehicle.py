@@ -159,3 +159,58 @@ def test_every_design_fits_a_plausible_vehicle(v):
 def test_every_design_fits_many_plausible_vehicles(v):
     """Forty vehicles, about a minute on one core (63 s measured)."""
     _check_vehicle(v)
+
+
+# ------------------------------------------------------------------ the car, in expectation
+
+# The car's designs beat passive on class C by 0.7 to 3 % in expectation, while one 10 s
+# record's ratio scatters by about 3 % (standard deviation over seeds): a single record
+# cannot show it, the expectation over many can. 200 seeds x 10 s after a 2 s run-in
+# (the study's Monte Carlo settings) on the study's road, the ISO 8608 spectrum in the
+# paper's band at 5 ms, paired against passive on the same seeds.
+CAR_SEEDS = 200
+CAR_RUN_IN = 2.0  # s, left out of every indicator (the record starts at rest)
+CAR_RECORD = 10.0  # s, kept
+
+
+@pytest.mark.slow
+def test_the_car_designs_reduce_every_indicator_on_class_c_in_expectation():
+    """The must-show for the shipped car on the hydraulic plant, class C at 15 m/s: the
+    95 % t-interval of the per-seed ratio to passive lies below 1 for each of the three
+    indicators and each of LQR, LQG and FPL, and every record keeps the travel and the
+    force inside their limits (about 40 s on two cores)."""
+    from scipy import stats
+
+    from suspension_ocp.road import DEFAULT_ROAD_DT, DEFAULT_ROAD_METHOD, road_from_name
+    from suspension_ocp.sim.batch import simulate_batch
+    from suspension_ocp.studies.records import record_indicators
+
+    src = load_vehicle("car")
+    v = src.vehicle
+    roads = [road_from_name("iso-c", speed=SPEED, duration=CAR_RUN_IN + CAR_RECORD,
+                            dt=DEFAULT_ROAD_DT, seed=seed, method=DEFAULT_ROAD_METHOD)
+             for seed in range(CAR_SEEDS)]
+    keys = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
+    f0 = v.sprung_mass * G
+    values = {}
+    for name in ("passive", "lqr", "lqg", "fpl"):
+        d = build_design(name, vehicle=v, actuator=src.actuator, speed=SPEED)
+        limit = None if name == "passive" else _authority(v, d.spec.actuator)
+        rows = []
+        for start in range(0, CAR_SEEDS, 25):  # 25 records in memory at a time
+            for res in simulate_batch(d.plant, d.controller, roads[start:start + 25],
+                                      dt=d.dt, threads=2):
+                got = record_indicators(res, discard=CAR_RUN_IN)
+                rows.append([got[k] for k in keys])
+                m = res.metrics
+                assert m["max_travel"] <= v.travel_limit
+                if limit is not None:  # the active designs drive the cylinder
+                    assert m["peak_end_stop_force"] == 0.0
+                    assert f0 - limit <= m["min_actuator_force"]
+                    assert m["max_actuator_force"] <= f0 + limit
+        values[name] = np.array(rows)
+    t = stats.t.ppf(0.975, CAR_SEEDS - 1)
+    for name in ("lqr", "lqg", "fpl"):
+        ratio = values[name] / values["passive"]
+        upper = ratio.mean(axis=0) + t * ratio.std(axis=0, ddof=1) / math.sqrt(CAR_SEEDS)
+        assert np.all(upper < 1.0), (name, dict(zip(keys, upper)))
