@@ -240,7 +240,8 @@ def weight_scales(sys: LinearSystem, *, roughness: str | float, speed: float) ->
     ch = quantity_channels(sys, road_velocity_psd(roughness, speed))
     P0 = stationary_covariance(sys.A, ch.noise)
     idx = [sys.output_index(o) for o in PAPER_OUTPUTS]
-    s_out = np.sqrt(np.einsum("ij,jk,ik->i", sys.C[idx], P0, sys.C[idx]))
+    with np.errstate(invalid="ignore"):  # a negative variance is refused just below
+        s_out = np.sqrt(np.einsum("ij,jk,ik->i", sys.C[idx], P0, sys.C[idx]))
     if not np.all(np.isfinite(s_out)):
         poles = np.abs(np.linalg.eigvals(sys.A))
         raise SynthesisError(
