@@ -495,7 +495,7 @@ def run_record(engine: LoopEngine, start: tuple[Any, Any, Any], segments: np.nda
             failed_at = p0 + (int(np.argmax(bad)) if bad.any() else written)
             break
     wall = _time.perf_counter() - t0
-    if every:
+    if every and m > 1:  # one plant step a tick: the per-tick arrays are the per-step ones
         U, A = np.repeat(U, m, axis=0), np.repeat(A, m, axis=0)
     if failed_at is not None:
         keep = rows < failed_at
