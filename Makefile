@@ -5,6 +5,8 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 PYTEST_WORKERS ?= 2
+# worker processes of `make reproduce`; the files do not depend on it (tests/test_study.py)
+REPRODUCE_JOBS ?= 2
 # The problems here are small and dense: multithreaded BLAS only adds overhead
 # (the LQR weight search ran 6x slower with it on two cores). Override to change.
 export OMP_NUM_THREADS ?= 1
@@ -25,7 +27,7 @@ $(VENV)/.installed-test: $(PY) pyproject.toml
 	@touch $@ $(VENV)/.installed-core
 
 reproduce: $(VENV)/.installed-core
-	$(VENV)/bin/suspension-ocp reproduce --out results
+	$(VENV)/bin/suspension-ocp reproduce --out results --jobs $(REPRODUCE_JOBS)
 
 test: $(VENV)/.installed-test
 	$(PY) -m pytest -m "not slow and not notebooks" -n $(PYTEST_WORKERS) -q
