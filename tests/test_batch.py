@@ -18,7 +18,7 @@ CASES = grid(design=["passive", "lqr"], seed=[0, 1], duration=[2.0], ideal_force
 def test_serial_run_equals_a_direct_simulation():
     res = run_batch(CASES[:1], progress=False)[0]
     d = build_design("passive", ideal_force=True)
-    road = iso8608_road("C", speed=10.0, duration=2.0, dt=0.01, seed=0)
+    road = iso8608_road("C", speed=10.0, duration=2.0, dt=0.005, seed=0, method="spectral")
     direct = simulate(d.plant, d.controller, road, dt=d.dt).metrics
     assert res.metrics == direct
 
@@ -82,3 +82,25 @@ def test_dask_local_cluster_gives_the_serial_numbers():
     assert [r.case for r in parallel] == cases
     assert [r.metrics for r in parallel] == [r.metrics for r in serial]
     assert len({r.metrics["rms_body_accel"] for r in serial[:3]}) == 3  # seeds differ
+
+
+def test_a_case_runs_the_study_road_unless_told_otherwise():
+    """The batch's random road is the study's (the band-limited ISO 8608 spectrum at 5 ms),
+    as the CLI's and `reproduce`'s; the paper's filtered noise (9) at 10 ms on request."""
+    design = build_design("passive", ideal_force=True)
+
+    def direct(method, dt):
+        road = iso8608_road("C", speed=10.0, duration=2.0, dt=dt, seed=3, method=method)
+        return simulate(design.plant, design.controller, road, dt=design.dt).metrics
+
+    default = run_batch([Case("passive", duration=2.0, seed=3, ideal_force=True)],
+                        progress=False)[0].metrics
+    paper = run_batch([Case("passive", duration=2.0, seed=3, ideal_force=True,
+                            road_method="filtered-noise", road_dt=0.01)],
+                      progress=False)[0].metrics
+    for key in ("rms_body_accel", "rms_dynamic_tire_load"):
+        assert default[key] == direct("spectral", 0.005)[key]
+        assert paper[key] == direct("filtered-noise", 0.01)[key]
+        assert default[key] != paper[key]
+    cases = grid(design=["passive"], road_method=["spectral", "filtered-noise"])
+    assert [c.road_method for c in cases] == ["spectral", "filtered-noise"]

@@ -17,7 +17,7 @@ from typing import Any
 from ..exceptions import SimulationError
 from ..params import VehicleParams
 from ..progress import Progress
-from ..road import road_from_name
+from ..road import DEFAULT_ROAD_DT, DEFAULT_ROAD_METHOD, road_from_name
 from ..sim.simulate import simulate
 from .designs import build_design
 
@@ -50,7 +50,13 @@ class Case:
     tire : str
         ``"linear"`` or ``"unilateral"``.
     road_dt : float
-        Step of the random road (s).
+        Step of the random road (s); default the study's 5 ms
+        (:data:`~suspension_ocp.road.DEFAULT_ROAD_DT`).
+    road_method : str
+        Generator of the random road: ``"spectral"`` (default, the study's:
+        the ISO 8608 spectrum in the paper's band, converged in the road step)
+        or ``"filtered-noise"`` (the paper's (9), with ``road_dt=0.01``);
+        ``docs/convergence.md``.
     """
 
     design: str
@@ -62,7 +68,8 @@ class Case:
     vehicle: VehicleParams | None = None
     ideal_force: bool = False
     tire: str = "linear"
-    road_dt: float = 0.01
+    road_dt: float = DEFAULT_ROAD_DT
+    road_method: str = DEFAULT_ROAD_METHOD
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,7 +118,7 @@ def run_case(case: Case) -> CaseResult:
                              tire=case.tire).plant
     dt_road = case.road_dt if case.road.startswith("iso-") else design.dt
     road = road_from_name(case.road, speed=case.speed, duration=case.duration, dt=dt_road,
-                          seed=case.seed)
+                          seed=case.seed, method=case.road_method)
     result = simulate(plant, design.controller, road, dt=design.dt)
     return CaseResult(case, dict(result.metrics))
 
@@ -169,7 +176,8 @@ def grid(
     vehicle: Iterable[VehicleParams | None] = (None,),
     ideal_force: Iterable[bool] = (False,),
     tire: Iterable[str] = ("linear",),
-    road_dt: Iterable[float] = (0.01,),
+    road_dt: Iterable[float] = (DEFAULT_ROAD_DT,),
+    road_method: Iterable[str] = (DEFAULT_ROAD_METHOD,),
 ) -> list[Case]:
     """Every combination of the given values of the :class:`Case` fields.
 
@@ -200,6 +208,8 @@ def grid(
         ``"linear"`` or ``"unilateral"``.
     road_dt : iterable of float
         Steps of the random road (s).
+    road_method : iterable of str
+        Generators of the random road (``"spectral"``, ``"filtered-noise"``).
 
     Returns
     -------
@@ -214,7 +224,8 @@ def grid(
         raise SimulationError("grid needs design=[...] (a design name for every case)")
     axes = {"design": design, "road": road, "speed": speed, "duration": duration,
             "seed": seed, "sprung_mass_factor": sprung_mass_factor, "vehicle": vehicle,
-            "ideal_force": ideal_force, "tire": tire, "road_dt": road_dt}
+            "ideal_force": ideal_force, "tire": tire, "road_dt": road_dt,
+            "road_method": road_method}
     values: dict[str, list[Any]] = {}
     for key, axis in axes.items():
         if isinstance(axis, (str, bytes)) or not isinstance(axis, Iterable):
