@@ -280,7 +280,9 @@ def test_bad_input_exits_2_with_one_line(capsys, files, kind, template, fragment
     code = main(_argv(template, files))
     err = capsys.readouterr().err
     assert code == 2, err
-    lines = err.splitlines()
+    # a run that compiles its loop first says so (once per machine, a cold cache): that
+    # note is not part of the error
+    lines = [ln for ln in err.splitlines() if not ln.startswith("suspension_ocp: compiling")]
     assert len(lines) == 1, err
     assert "Traceback" not in err
     assert fragment in lines[0], lines[0]
