@@ -25,9 +25,10 @@ the hydraulic plant, the linearisation at the equilibrium otherwise) and the
 options (``integrator=``, ``dt=``, ``tolerance=``).
 
 For the ``"exact"`` integrator (an affine plant) every step is exact, so the
-step is ``T`` without a probe. Choices are cached in-process per plant and
-controller, keyed by a hash of their serialised CasADi Functions and data, so
-rebuilding the same design does not repeat the probe.
+step is ``T`` without a probe. Choices are cached per plant and controller,
+keyed by a hash of their serialised CasADi Functions and data, in the process
+and across processes (:mod:`~suspension_ocp.sim.memo`), so rebuilding the same
+design does not repeat the probe.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from ..models.plant import Plant
 from ..road import RoadProfile, bump_road, iso8608_road
 from ..validation import check_instance, check_number
 from .integrators import resolve_integrator
+from .memo import memoized
 from .simulate import MIN_STEP, simulate
 
 __all__ = [
@@ -252,10 +254,18 @@ def choose_step(
 def _ladder(plant: Plant, controller: Controller, used: str, tolerance: float, speed: float,
             probe: str) -> StepChoice:
     """The convergence check of one integrator (module docstring); cached."""
-    period = controller.tick_period
     key = _key(plant, controller, used, tolerance, speed)
-    if key in _CHOICES:
-        return _CHOICES[key]
+    if key not in _CHOICES:
+        # the probes take 0.1-3 s a design: kept across processes too (sim/memo.py)
+        _CHOICES[key] = memoized("step_choice", key, lambda: _probe_ladder(
+            plant, controller, used, tolerance, speed, probe))
+    return _CHOICES[key]
+
+
+def _probe_ladder(plant: Plant, controller: Controller, used: str, tolerance: float,
+                  speed: float, probe: str) -> StepChoice:
+    """The ladder of :func:`_ladder`, run."""
+    period = controller.tick_period
     roads = probe_roads(speed, period)
     ladder = []
     h = period
@@ -276,9 +286,7 @@ def _ladder(plant: Plant, controller: Controller, used: str, tolerance: float, s
                       else {f"{rn}: {k}": float(change[i, j]) for i, rn in enumerate(roads)
                             for j, k in enumerate(INDICATORS)}})
         if passed:
-            choice = StepChoice(h, used, tolerance, probe, tuple(rungs))
-            _CHOICES[key] = choice
-            return choice
+            return StepChoice(h, used, tolerance, probe, tuple(rungs))
         coarse = fine
     tried = ", ".join(f"{r['dt_s']:.3g} s" for r in rungs) or "none"
     raise SimulationError(

@@ -37,6 +37,7 @@ from ..models.linear import LinearSystem
 from ..models.plant import Plant
 from ..models.quarter_car import quarter_car
 from ..params import GRAVITY, VehicleParams
+from ..sim.memo import memoized
 from ..synthesis.bump_response import BUMP_QUANTITIES, bump_rms
 from ..synthesis.covariance import closed_loop_rms
 from ..synthesis.h2 import RMSBounds
@@ -331,6 +332,15 @@ def tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float, limit: floa
         for ``Design.notes`` (empty at stage 1 and where the two-road search
         succeeded: ``search.bump_rms`` is then set).
     """
+    # the grid search, 3-4 s a design: kept across processes (sim/memo.py)
+    return memoized("tuned_lqr", (vehicle, road_class, float(speed), float(limit),
+                                  float(max_crossover)),
+                    lambda: _tuned_lqr(vehicle, road_class, speed, limit, max_crossover))
+
+
+def _tuned_lqr(vehicle: VehicleParams, road_class: str, speed: float, limit: float,
+               max_crossover: float) -> tuple[LQRWeightSearch, tuple[str, ...]]:
+    """:func:`tuned_lqr` computed."""
     sys = quarter_car(vehicle).linearize()
     paper, relaxed, reasons = lqr_bounds(vehicle, road_class, speed, limit)
     common = dict(roughness=road_class, speed=speed, max_crossover_frequency=max_crossover)

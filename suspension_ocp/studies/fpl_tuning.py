@@ -58,6 +58,7 @@ from ..models.hydraulic.params import ActuatorParams
 from ..models.linear import LinearSystem
 from ..models.quarter_car import quarter_car
 from ..params import VehicleParams
+from ..sim.memo import memoized
 from ..synthesis.covariance import QUANTITIES, controller_rms, sampled_closed_loop_rms
 from ..synthesis.h2 import RMSBounds
 from ..synthesis.kalman import discrete_kalman, road_velocity_intensity
@@ -392,6 +393,10 @@ def tune_fpl(
     -------
     Design
     """
-    return fpl_tuning(vehicle, actuator=actuator, road_class=road_class, speed=speed,
-                      ideal_force=ideal_force, force_rms=force_rms,
-                      max_sensitivity=max_sensitivity).design
+    # IPOPT on the linearised loop, about 10 s: kept across processes (sim/memo.py)
+    return memoized("tune_fpl", (vehicle, actuator, road_class, float(speed), bool(ideal_force),
+                                 force_rms, float(max_sensitivity)),
+                    lambda: fpl_tuning(vehicle, actuator=actuator, road_class=road_class,
+                                       speed=speed, ideal_force=ideal_force,
+                                       force_rms=force_rms,
+                                       max_sensitivity=max_sensitivity).design)
