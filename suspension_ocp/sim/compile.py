@@ -59,6 +59,7 @@ __all__ = [
     "COMPILE_FLAGS",
     "Compiler",
     "cache_dir",
+    "cached_file_exists",
     "check_compile",
     "find_compiler",
     "will_compile",
@@ -273,17 +274,38 @@ def _key(source: str, compiler: Compiler) -> str:
     return digest.hexdigest()[:32]
 
 
-def _trusted(lib: Path) -> bool:
-    """A library in the cache that this user wrote and nobody else can change."""
+def cached_file_exists(path: Path, what: str = "compiled code") -> bool:
+    """True for a file in the cache that this user wrote and nobody else can change.
+
+    Loading a library or unpickling a result runs code, so a file that another
+    user owns or can write is refused rather than used.
+
+    Parameters
+    ----------
+    path : Path
+        The file in :func:`cache_dir`.
+    what : str
+        What the cache holds, for the message.
+
+    Returns
+    -------
+    bool
+        False if the file does not exist.
+
+    Raises
+    ------
+    SimulationError
+        If it exists but is not a regular private file of this user.
+    """
     try:
-        info = os.lstat(lib)
+        info = os.lstat(path)
     except FileNotFoundError:
         return False
     if not stat.S_ISREG(info.st_mode) or (hasattr(os, "getuid") and info.st_uid != os.getuid()) \
             or info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
         raise SimulationError(
-            f"{lib} in the cache of compiled code is not a private file of this user; "
-            "delete it (it is rebuilt on the next call)"
+            f"{path} in the cache of {what} is not a private file of this user; "
+            "delete it (it is made again on the next call)"
         )
     return True
 
@@ -388,7 +410,7 @@ def compiled_function(fun: ca.Function, *, compile: bool | str = "auto") -> ca.F
         if hit is not None:
             return hit
         lib = folder / f"{fun.name()}-{key}.so"
-        if not _trusted(lib):
+        if not cached_file_exists(lib):
             _build(source, compiler, folder, lib, fun.name())
         loaded = _load(lib, fun)
         _loaded[key] = loaded
@@ -443,7 +465,7 @@ def compiled_library(fun: ca.Function, driver: str, *,
         if hit is not None:
             return hit
         lib = folder / f"{fun.name()}-loop-{key}.so"
-        if not _trusted(lib):
+        if not cached_file_exists(lib):
             _build(_source(fun) + "\n" + driver, compiler, folder, lib,
                    f"{fun.name()} (whole-record loop)")
         try:

@@ -33,7 +33,6 @@ import functools
 import hashlib
 import os
 import pickle
-import stat
 import sys
 import tempfile
 import warnings
@@ -42,7 +41,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from ..exceptions import SimulationError
-from .compile import cache_dir
+from .compile import cache_dir, cached_file_exists
 
 __all__ = ["MEMO_ENV", "code_digest", "memo_enabled", "memoized"]
 
@@ -92,22 +91,6 @@ def memo_enabled() -> bool:
     return os.environ.get(MEMO_ENV, "").strip().lower() not in ("off", "0", "no", "false")
 
 
-def _private(path: Path) -> bool:
-    """True for a regular file of this user that nobody else can write; False if absent."""
-    try:
-        info = os.lstat(path)
-    except FileNotFoundError:
-        return False
-    if (not stat.S_ISREG(info.st_mode)
-            or (hasattr(os, "getuid") and info.st_uid != os.getuid())
-            or info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)):
-        raise SimulationError(
-            f"{path} in the cache of results is not a private file of this user; delete it "
-            "(it is computed again on the next call)"
-        )
-    return True
-
-
 def _warn(emitted: list[tuple[type[Warning], str]]) -> None:
     """The warnings the computation gave, again (a cached result says what it said)."""
     for category, message in emitted:
@@ -153,7 +136,7 @@ def memoized(name: str, inputs: Any, compute: Callable[[], T]) -> T:
     folder = cache_dir() / _FOLDER
     folder.mkdir(mode=0o700, exist_ok=True)
     path = folder / f"{name}-{key.hexdigest()[:32]}.pickle"
-    if _private(path):
+    if cached_file_exists(path, "results"):
         try:
             with open(path, "rb") as fh:
                 value, emitted = pickle.load(fh)
