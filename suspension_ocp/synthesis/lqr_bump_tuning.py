@@ -32,7 +32,7 @@ from .bump_response import BUMP_QUANTITIES, bump_rms
 from .covariance import channel_rms, quantity_channels, road_velocity_psd, stationary_covariance
 from .h2 import RMSBounds, resolve_bounds
 from .lqr import paper_lqr
-from .lqr_tuning import LQRWeightSearch, highest_crossover, weight_scales
+from .lqr_tuning import LQRWeightSearch, meets_margin_floor, weight_scales
 from .margins import loop_margins
 
 __all__ = ["search_lqr_weights_with_bump"]
@@ -141,12 +141,10 @@ def search_lqr_weights_with_bump(
         return worst, w, K, rms, b
 
     def margins_ok(K: np.ndarray) -> bool:
-        m = loop_margins(sys, K)
-        return (m.gain_margin_upper_db >= min_gain_margin_db
-                and -m.gain_margin_lower_db >= min_gain_margin_db
-                and m.phase_margin_deg >= min_phase_margin_deg
-                and m.delay_margin_ms >= min_delay_margin_ms
-                and highest_crossover(sys, K) <= max_crossover_frequency)
+        return meets_margin_floor(sys, K, min_gain_margin_db=min_gain_margin_db,
+                                  min_phase_margin_deg=min_phase_margin_deg,
+                                  min_delay_margin_ms=min_delay_margin_ms,
+                                  max_crossover_frequency=max_crossover_frequency)
 
     ranked = []
     evaluated = 0

@@ -38,6 +38,7 @@ from .margins import Margins, loop_margins
 
 __all__ = [
     "highest_crossover",
+    "meets_margin_floor",
     "WeightScales",
     "weight_scales",
     "NSGA2Result",
@@ -151,6 +152,40 @@ def highest_crossover(sys: LinearSystem, K: np.ndarray) -> float:
         mid = math.sqrt(a * b)
         a, b = (mid, b) if mag(mid) >= 1.0 else (a, mid)
     return float(math.sqrt(a * b))
+
+
+def meets_margin_floor(sys: LinearSystem, K: np.ndarray, *, min_gain_margin_db: float,
+                       min_phase_margin_deg: float, min_delay_margin_ms: float,
+                       max_crossover_frequency: float) -> bool:
+    """True if ``u = -K x`` on ``sys`` meets the weight searches' margin floor.
+
+    Both gain margins (upward and downward) at least ``min_gain_margin_db``,
+    the phase and delay margins at least their floors
+    (:func:`~suspension_ocp.synthesis.margins.loop_margins` at the actuator
+    input) and the last gain crossover (:func:`highest_crossover`) at most
+    ``max_crossover_frequency``.
+
+    Parameters
+    ----------
+    sys : LinearSystem
+        The linearised quarter car.
+    K : ndarray
+        State-feedback gain.
+    min_gain_margin_db, min_phase_margin_deg, min_delay_margin_ms : float
+        Floors (dB, deg, ms).
+    max_crossover_frequency : float
+        Ceiling (rad/s); ``math.inf`` for none.
+
+    Returns
+    -------
+    bool
+    """
+    m = loop_margins(sys, K)
+    return (m.gain_margin_upper_db >= min_gain_margin_db
+            and -m.gain_margin_lower_db >= min_gain_margin_db
+            and m.phase_margin_deg >= min_phase_margin_deg
+            and m.delay_margin_ms >= min_delay_margin_ms
+            and highest_crossover(sys, K) <= max_crossover_frequency)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -644,14 +679,12 @@ def search_lqr_weights(
                     ranked.append((score, rel, w, K, rms))
     ranked.sort(key=lambda t: t[0])
     for score, rel, w, K, rms in ranked:
-        m = loop_margins(sys, K)
-        if (m.gain_margin_upper_db >= min_gain_margin_db
-                and -m.gain_margin_lower_db >= min_gain_margin_db
-                and m.phase_margin_deg >= min_phase_margin_deg
-                and m.delay_margin_ms >= min_delay_margin_ms
-                and highest_crossover(sys, K) <= max_crossover_frequency):
-            return LQRWeightSearch(w, rel, scales, K, score, rms, passive, m, evaluated,
-                                   len(ranked))
+        if meets_margin_floor(sys, K, min_gain_margin_db=min_gain_margin_db,
+                              min_phase_margin_deg=min_phase_margin_deg,
+                              min_delay_margin_ms=min_delay_margin_ms,
+                              max_crossover_frequency=max_crossover_frequency):
+            return LQRWeightSearch(w, rel, scales, K, score, rms, passive,
+                                   loop_margins(sys, K), evaluated, len(ranked))
     raise InfeasibleDesignError(
         f"no LQR weight on the grid meets the RMS bounds and the margins (GM >= "
         f"{min_gain_margin_db} dB, PM >= {min_phase_margin_deg} deg, delay >= "
