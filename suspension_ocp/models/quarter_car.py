@@ -23,6 +23,8 @@ the printed versions so that tests can show the difference.
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
@@ -225,6 +227,12 @@ def quarter_car(vehicle: VehicleParams | None = None, *, tire: str = "linear") -
     vehicle = check_instance("vehicle", vehicle, VehicleParams, optional=True,
                              error=ParameterError) or VehicleParams.paper()
     check_tire(tire)
+    return _quarter_car(vehicle, tire)
+
+
+@functools.lru_cache(maxsize=64)
+def _quarter_car(vehicle: VehicleParams, tire: str) -> Plant:
+    """:func:`quarter_car`, built once per vehicle and tire (a Plant is immutable)."""
     x = ca.SX.sym("x", 4)
     u = ca.SX.sym("u", 1)
     w = ca.SX.sym("w", 2)

@@ -267,11 +267,10 @@ class Design:
             points = np.exp(1j * w * sys.period)
         else:
             points = 1j * w
-        n = sys.n_states
-        out = np.empty((sys.C.shape[0], w.size), dtype=complex)
-        for k, s in enumerate(points):
-            x = np.linalg.solve(s * np.eye(n) - sys.A, sys.E[:, 0])
-            out[:, k] = sys.C @ x + sys.F[:, 0]
+        M = points[:, None, None] * np.eye(sys.n_states)[None] - np.asarray(sys.A)[None]
+        x = np.linalg.solve(M, np.broadcast_to(np.asarray(sys.E, complex)[:, :1],
+                                               (w.size, sys.n_states, 1)))[:, :, 0]
+        out = (x @ np.asarray(sys.C).T).T + np.asarray(sys.F)[:, :1]
         if road_input == "height":
             out = out * (1j * w)[None, :]
         return {name: out[i] for i, name in enumerate(sys.output_names)}

@@ -63,10 +63,12 @@ from .fpl_statistical import fpl_statistical_linearisation
 from .fpl_tuning import tune_fpl
 from .records import RECORD_INDICATORS, TABLE_INDICATORS, hydraulic_power, record_indicators
 from .stationary import band_limited_rms
+from .tasks import Pending, TaskQueue, results
 
 __all__ = ["Interval", "t_interval", "MonteCarloSettings", "PAPER_BOUNDS_WEIGHTS",
            "STUDY_ROWS", "ROW_LABELS", "register_row", "build_row", "record_indicators",
-           "hydraulic_power", "run_monte_carlo", "summarise", "stationary_indicators",
+           "hydraulic_power", "run_monte_carlo", "add_monte_carlo", "summarise",
+           "stationary_indicators",
            "RECORD_INDICATORS", "TABLE_INDICATORS", "write_monte_carlo_csv", "at_force_weights",
            "monte_carlo_markdown"]
 
@@ -401,6 +403,32 @@ def run_monte_carlo(rows: Iterable[str], settings: Any, *, seeds: Sequence[int],
         ``{"row", "speed_kmh", "seed", <RECORD_INDICATORS>}``, ordered by speed,
         row and seed.
     """
+    queue = TaskQueue()
+    parts = add_monte_carlo(queue, rows, settings, seeds=seeds, speeds=speeds, source=source,
+                            chunk=chunk, run_in=run_in)
+    queue.run(executor=executor, progress=progress)
+    return results(parts)
+
+
+def add_monte_carlo(queue: TaskQueue, rows: Iterable[str], settings: Any, *,
+                    seeds: Sequence[int], speeds: Sequence[float] | None = None,
+                    source: Mapping[str, Any] | None = None, chunk: int = 10,
+                    run_in: float = 0.0) -> list[Pending]:
+    """Queue :func:`run_monte_carlo`'s chunks on ``queue``; the same arguments.
+
+    Parameters
+    ----------
+    queue : TaskQueue
+        Where the chunks go (:mod:`~suspension_ocp.studies.tasks`).
+    rows, settings, seeds, speeds, source, chunk, run_in
+        As :func:`run_monte_carlo`.
+
+    Returns
+    -------
+    list of Pending
+        One per chunk, ordered by speed, row and seed; ``results(...)`` of it
+        is :func:`run_monte_carlo`'s list.
+    """
     rows = list(rows)
     if "passive" not in rows:
         raise SimulationError("rows must include 'passive' (the decline ratios' reference)")
@@ -416,23 +444,9 @@ def run_monte_carlo(rows: Iterable[str], settings: Any, *, seeds: Sequence[int],
     speeds = [settings.speed] if speeds is None else list(speeds)
     source = dict(source or {})
     seeds = [int(s) for s in seeds]
-    tasks = [(r, v, seeds[i:i + chunk]) for v in speeds for r in rows
-             for i in range(0, len(seeds), chunk)]
-    out: list[list[dict[str, Any]]] = [[] for _ in tasks]
-    if executor is None:
-        for i, (r, v, s) in enumerate(tasks):
-            out[i] = _chunk_task(r, v, s, settings, source, float(run_in))
-            if progress is not None:
-                progress.advance(f"Monte Carlo {ROW_LABELS.get(r, r)} at {3.6 * v:g} km/h")
-    else:
-        futures = [executor.submit(_chunk_task, r, v, s, settings, source, float(run_in))
-                   for r, v, s in tasks]
-        for i, fut in enumerate(futures):
-            out[i] = fut.result()
-            if progress is not None:
-                r, v = tasks[i][0], tasks[i][1]
-                progress.advance(f"Monte Carlo {ROW_LABELS.get(r, r)} at {3.6 * v:g} km/h")
-    return [rec for part in out for rec in part]
+    return [queue.add(f"Monte Carlo {ROW_LABELS.get(r, r)} at {3.6 * v:g} km/h", _chunk_task,
+                      r, v, seeds[i:i + chunk], settings, source, float(run_in))
+            for v in speeds for r in rows for i in range(0, len(seeds), chunk)]
 
 
 def summarise(records: Sequence[Mapping[str, Any]], *, confidence: float = 0.95

@@ -14,7 +14,7 @@ import dataclasses
 import json
 import time
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -38,12 +38,13 @@ from .design_rules import force_limit
 from .designs import DESIGNS, FORCE_LOOP_PERIOD, OUTER_PERIOD, build_design
 from .monte_carlo import MonteCarloSettings
 from .study_tables import (
+    add_study_tables,
+    build_study_rows,
     readme_findings,
-    run_study_tables,
-    study_table_steps,
     sweep_means,
     write_study_tables,
 )
+from .tasks import TaskQueue
 
 __all__ = ["StudySettings", "PAPER_TABLE5", "LABELS", "STUDY_WRITER", "run_paper_study",
            "run_paper_case", "design_scores", "study_design"]
@@ -266,8 +267,8 @@ def _study_task(task: tuple[Any, ...], settings: StudySettings, names: tuple[str
 
     ``("table", road, design)`` returns ``(road profile, result)``;
     ``("sweep", km/h, design)`` and ``("unilateral", design)`` the metrics;
-    ``("bound", road, record)`` the optimal bound on Table 5's record and the
-    designs' scores on it.
+    ``("bound", road)`` the optimal bound on Table 5's record and the designs'
+    scores on it.
     """
     kind = task[0]
     if kind == "table":
@@ -282,8 +283,12 @@ def _study_task(task: tuple[Any, ...], settings: StudySettings, names: tuple[str
                             tire="unilateral", **source)
         road = _study_road("bump", settings.speed, settings, case.dt)
         return dict(simulate(case.plant, case.controller, road, dt=case.dt).metrics)
-    # ("bound", road name, the table's road profile): the same record as Table 5
-    return design_scores(task[2], names=names, **source)
+    # ("bound", road name): the same record as Table 5 (the bump sampled at the last
+    # design's step, as the table's records are)
+    dt = study_design(names[-1], speed=settings.speed, road_class=settings.road_class,
+                      **source).dt
+    return design_scores(_study_road(task[1], settings.speed, settings, dt), names=names,
+                         **source)
 
 
 def _describe_task(task: tuple[Any, ...]) -> str:
@@ -375,31 +380,35 @@ def run_paper_study(
     source = dict(vehicle=vehicle, actuator=actuator, design=design)
     started = time.perf_counter()
 
-    tasks: list[tuple[Any, ...]] = [("table", r, n) for r in ("iso-c", "bump") for n in names]
-    tasks += [("sweep", kmh, n) for kmh in settings.sweep_speeds_kmh for n in names]
-    tasks += [("unilateral", n) for n in ("passive", "fpl") if n in names]
-    bar = Progress("study", len(tasks) + 2 + study_table_steps(settings, monte_carlo, names),
-                   enabled=progress)
+    # One queue for the whole study, the long tasks first: the optimal bounds (an IPOPT
+    # solve each), the Monte Carlo chunks, then the single records.
+    queue = TaskQueue()
+    tasks: list[tuple[Any, ...]] = [("bound", r) for r in ("iso-c", "bump")]
+    pending = [queue.add(_describe_task(t), _study_task, t, settings, tuple(names), source)
+               for t in tasks]
+    collect_tables = add_study_tables(queue, settings, monte_carlo, controllers=names,
+                                      source=source)
+    singles: list[tuple[Any, ...]] = [("table", r, n) for r in ("iso-c", "bump") for n in names]
+    singles += [("sweep", kmh, n) for kmh in settings.sweep_speeds_kmh for n in names]
+    singles += [("unilateral", n) for n in ("passive", "fpl") if n in names]
+    pending += [queue.add(_describe_task(t), _study_task, t, settings, tuple(names), source)
+                for t in singles]
+    tasks += singles
+    bar = Progress("study", len(queue), enabled=progress)
     if jobs > 1:
         # Build each design once here: workers forked from this process inherit the
         # cached LQR weight search and fuzzy surface instead of each redoing them.
         for name in names:
             study_design(name, speed=settings.speed, road_class=settings.road_class, **source)
+        build_study_rows(settings, names, source)
     pool = ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else None
     try:
-        done = _run_tasks(tasks, settings, tuple(names), source, pool=pool, bar=bar)
-        # the bounds need the records of Table 5 (the bump is sampled at the last design's step)
-        records = {task[1]: value[0] for task, value in zip(tasks, done) if task[0] == "table"}
-        bound_tasks = [("bound", r, records[r]) for r in ("iso-c", "bump")]
-        bound_values = _run_tasks(bound_tasks, settings, tuple(names), source, pool=pool,
-                                  bar=bar)
-        tables = run_study_tables(settings, monte_carlo, controllers=names, source=source,
-                                  executor=pool, progress=bar)
+        queue.run(executor=pool, progress=bar)
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
-    tasks += bound_tasks
-    done += bound_values
+    tables = collect_tables()
+    done = [p.result() for p in pending]
 
     table: dict[str, dict[str, dict[str, Any]]] = {"iso-c": {}, "bump": {}}
     runs: dict[str, dict[str, Any]] = {"iso-c": {}, "bump": {}}
@@ -755,22 +764,3 @@ def _sweep_findings(settings: StudySettings, sweep: dict, names: list[str]) -> l
         "move the ratios too."
     )
     return lines
-
-
-def _run_tasks(tasks: list[tuple[Any, ...]], settings: StudySettings, names: tuple[str, ...],
-               source: dict[str, Any], *, pool: ProcessPoolExecutor | None,
-               bar: Progress) -> list[Any]:
-    """The tasks' values in task order, here or on ``pool``, advancing ``bar``."""
-    values: list[Any] = [None] * len(tasks)
-    if pool is None:
-        for i, task in enumerate(tasks):
-            values[i] = _study_task(task, settings, names, source)
-            bar.advance(_describe_task(task))
-        return values
-    futures = {pool.submit(_study_task, task, settings, names, source): i
-               for i, task in enumerate(tasks)}
-    for fut in as_completed(futures):
-        i = futures[fut]
-        values[i] = fut.result()
-        bar.advance(_describe_task(tasks[i]))
-    return values

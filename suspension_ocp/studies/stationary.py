@@ -97,7 +97,7 @@ def band_limited_rms(plant: LinearSystem, controller: LinearSystem | None, *,
     sys = road_input_form(plant, "velocity")
     f = np.geomspace(lo * speed, hi * speed, n_frequencies)
     if controller is None:
-        A, E, C, F = sys.A, sys.E, sys.C, sys.F
+        A, E, C, F = (np.asarray(m) for m in (sys.A, sys.E, sys.C, sys.F))
         points = 2j * math.pi * f
         names = list(sys.output_names)
     else:
@@ -105,8 +105,10 @@ def band_limited_rms(plant: LinearSystem, controller: LinearSystem | None, *,
         A, E, C, F = (np.asarray(m) for m in (cl.A, cl.E, cl.C, cl.F))
         points = np.exp(2j * math.pi * f * cl.period)
         names = list(cl.output_names)
-    eye = np.eye(A.shape[0])
-    H = np.stack([C @ np.linalg.solve(p * eye - A, E) + F for p in points])[:, :, 0]
+    # every frequency in one batched solve: (p I - A) x = E, stacked over p
+    M = points[:, None, None] * np.eye(A.shape[0])[None] - A[None]
+    X = np.linalg.solve(M, np.broadcast_to(E.astype(complex), (points.size,) + E.shape))
+    H = (C[None] @ X + F[None])[:, :, 0]
     # trapezoid in ln f: the resonances are resolved at every octave alike
     var = np.trapezoid(np.abs(H) ** 2 * s0 * f[:, None], np.log(f), axis=0)
     out = {}

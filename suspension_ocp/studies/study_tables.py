@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
@@ -31,33 +31,37 @@ from typing import Any
 import numpy as np
 
 from ..metrics import decline_ratio
-from ..models.quarter_car import quarter_car
 from ..plotting import save_figure
-from ..road import bump_road, iso8608_road
+from ..road import bump_road
 from ..sim.simulate import simulate
 from .fairness import acceleration_force_front, h2_least_accel
-from .fpl_statistical import fpl_statistical_linearisation
 from .monte_carlo import (
     ROW_LABELS,
     STUDY_ROWS,
     TABLE_INDICATORS,
-    Interval,
     MonteCarloSettings,
+    add_monte_carlo,
     build_row,
     monte_carlo_markdown,
     record_indicators,
-    run_monte_carlo,
-    stationary_indicators,
     summarise,
     t_interval,
     write_monte_carlo_csv,
 )
-from .stationary import band_limited_rms, held_fuzzy_gains
+from .stationary_check import (
+    add_check_records,
+    check_design,
+    check_rows,
+    rms_interval,
+    stationary_check,
+    stationary_task,
+)
+from .tasks import TaskQueue, results
 
 __all__ = ["TABLE_ROWS", "BUMP_HEIGHTS", "BUMP_SPEEDS_KMH", "StudyTables",
-           "run_study_tables", "write_study_tables", "table_rows", "sweep_means",
-           "study_table_steps", "MC_CHUNK", "readme_findings", "stationary_check",
-           "rms_interval"]
+           "run_study_tables", "add_study_tables", "build_study_rows", "write_study_tables",
+           "table_rows", "sweep_means", "study_table_steps", "MC_CHUNK", "readme_findings",
+           "stationary_check", "rms_interval"]
 
 MC_CHUNK = 16
 """Seeds per Monte Carlo task (each task builds its design once)."""
@@ -149,25 +153,6 @@ def table_rows(controllers: Sequence[str]) -> list[str]:
         r for r in STUDY_ROWS if r not in TABLE_ROWS]
 
 
-def study_table_steps(settings: Any, mc: MonteCarloSettings, controllers: Sequence[str]
-                      ) -> int:
-    """Progress steps :func:`run_study_tables` advances.
-
-    Parameters
-    ----------
-    settings : StudySettings
-        The study's settings (its sweep speeds).
-    mc : MonteCarloSettings
-        Seeds.
-    controllers : sequence of str
-        The study's designs.
-    """
-    rows = table_rows(controllers)
-    sweep = [r for r in ("passive", "lqr", "fpl") if r in rows]
-    return (len(rows) * -(-mc.n_seeds // MC_CHUNK)
-            + len(sweep) * len(settings.sweep_speeds_kmh) + 2)
-
-
 def _bump_task(row: str, cases: Sequence[tuple[float, float]], design_speed: float,
                settings: Any, source: Mapping[str, Any]) -> list[dict[str, Any]]:
     """One row over ``(height m, speed m/s)`` bump cases; plain data in and out."""
@@ -200,150 +185,126 @@ def run_study_tables(settings: Any, mc: MonteCarloSettings, *, controllers: Sequ
     executor : concurrent.futures.Executor, optional
         Runs the simulations (the study's process pool); default here.
     progress : Progress, optional
-        Advanced per task.
+        Advanced per task (:func:`study_table_steps` of them).
 
     Returns
     -------
     StudyTables
     """
-    source = dict(source or {})
-    rows = table_rows(controllers)
+    queue = TaskQueue()
+    collect = add_study_tables(queue, settings, mc, controllers=controllers, source=source)
     if executor is not None:
-        # equal-force weights and designs once here, so forked workers inherit them
-        for r in rows:
-            build_row(r, speed=settings.speed, road_class=settings.road_class, source=source)
-    records = run_monte_carlo(rows, settings, seeds=mc.seeds, source=source,
-                              executor=executor, chunk=MC_CHUNK, progress=progress,
-                              run_in=mc.run_in)
-    speed_kmh = round(3.6 * settings.speed, 6)
-    summary = summarise(records, confidence=mc.confidence)[speed_kmh]
-    stationary = {r: stationary_indicators(r, speed=settings.speed,
-                                           road_class=settings.road_class, source=source)
-                  for r in rows}
-    road_stationary = stationary if settings.road_method == "filtered-noise" else {
-        r: stationary_indicators(r, speed=settings.speed, road_class=settings.road_class,
-                                 source=source, road_method=settings.road_method)
-        for r in rows}
-    sweep_rows = [r for r in ("passive", "lqr", "fpl") if r in rows]
-    sweep_records = run_monte_carlo(
-        sweep_rows, settings, seeds=list(range(mc.first_seed, mc.first_seed + mc.sweep_seeds)),
-        speeds=[v / 3.6 for v in settings.sweep_speeds_kmh], source=source,
-        executor=executor, chunk=mc.sweep_seeds, progress=progress, run_in=mc.run_in)
-    cases = [(h, settings.speed) for h in BUMP_HEIGHTS]
-    cases += [(0.11, v / 3.6) for v in BUMP_SPEEDS_KMH if abs(v / 3.6 - settings.speed) > 1e-9]
-    bump_rows = [r for r in _BUMP_ROWS if r in rows]
-    if executor is None:
-        parts = [_bump_task(r, cases, settings.speed, settings, source) for r in bump_rows]
-    else:
-        futures = [executor.submit(_bump_task, r, cases, settings.speed, settings, source)
-                   for r in bump_rows]
-        parts = [f.result() for f in futures]
-    bump = [rec for part in parts for rec in part]
-    if progress is not None:
-        progress.advance("bump sensitivity")
-    spec = source.get("design")
-    vehicle = spec.vehicle if spec is not None else source.get("vehicle")
-    front = acceleration_force_front(vehicle, road_class=settings.road_class,
-                                     speed=settings.speed)
-    h2 = {r: h2_least_accel(stationary[r], vehicle=vehicle, road_class=settings.road_class,
-                            speed=settings.speed) for r in rows if r != "passive"}
-    check = [] if settings.road_method != "spectral" else stationary_check(
-        [r for r in ("passive", "lqr", "fpl", "fpl-tuned", "fpl-paper", "fpl-at-lqr-force")
-         if r in rows], settings, mc, source)
-    if progress is not None:
-        progress.advance("Monte Carlo against the stationary prediction")
-    return StudyTables(mc, records, summary, stationary, sweep_records, bump, front, speed_kmh,
-                       h2, road_stationary, settings.road_method, check)
+        build_study_rows(settings, controllers, source)
+    queue.run(executor=executor, progress=progress)
+    return collect()
 
 
-def rms_interval(rms: Sequence[float], confidence: float = 0.95) -> Interval:
-    """The RMS of pooled records, ``sqrt(mean(rms^2))``, with its interval.
+def build_study_rows(settings: Any, controllers: Sequence[str],
+                     source: Mapping[str, Any] | None = None) -> None:
+    """Build every row's designs (hydraulic and ideal-force) in this process.
 
-    The mean of the records' mean squares estimates the stationary variance without
-    bias (after the run-in); the mean of their RMS values sits below the stationary
-    RMS by about ``CV^2 / 8`` of the mean squares' coefficient of variation ``CV``
-    (Jensen: about 2 % for 10 s passive records, whose mean square scatters by
-    40 %). The half-width is the mean square's mapped by the square root's
-    derivative, ``h / (2 sqrt(m))`` (delta method).
+    Called before a process pool starts: forked workers inherit the designs
+    (and their weight searches) instead of each building them again.
 
     Parameters
     ----------
-    rms : sequence of float
-        Per-record RMS values.
-    confidence : float
-        Confidence level.
-
-    Returns
-    -------
-    Interval
-        On the RMS scale (``std`` that of the mean squares mapped the same way).
-    """
-    ms = t_interval(np.square(np.asarray(rms, dtype=float)), confidence)
-    root = float(np.sqrt(ms.mean))
-    return Interval(root, ms.half_width / (2 * root), ms.n, ms.std / (2 * root), ms.confidence)
-
-
-def stationary_check(rows: Sequence[str], settings: Any, mc: MonteCarloSettings,
-                     source: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
-    """Monte Carlo against the stationary prediction, on the ideal-force car.
-
-    Each row's ideal-force design (and, for an FPL, the same design with its
-    fuzzy gains held at the operating point,
-    :func:`~suspension_ocp.studies.stationary.held_fuzzy_gains`) on ``mc.n_seeds``
-    records of the study's band-limited road after the run-in,
-    against :func:`~suspension_ocp.studies.stationary.band_limited_rms` of its
-    linearised loop: whether the mean's interval holds the prediction. An FPL
-    as designed (gains scheduled) is predicted by its statistically linearised
-    loop (:func:`~suspension_ocp.studies.fpl_statistical.fpl_statistical_linearisation`),
-    the equilibrium linearisation kept next to it; held, by the equilibrium
-    linearisation (the loop it simulates).
-
-    Parameters
-    ----------
-    rows : sequence of str
-        Study rows with a linear or FPL controller.
     settings : StudySettings
-        Road class, step, duration, speed (the road ``"spectral"``).
-    mc : MonteCarloSettings
-        Seeds, run-in, confidence.
+        The study's speed and road class.
+    controllers : sequence of str
+        The study's designs.
     source : mapping, optional
         The study's vehicle, actuator and design.
+    """
+    source = dict(source or {})
+    for r in table_rows(controllers):
+        for ideal in (False, True):
+            d = build_row(r, ideal_force=ideal, speed=settings.speed,
+                          road_class=settings.road_class, source=source)
+            if ideal and settings.road_method == "spectral" and d.spec is not None \
+                    and d.spec.name == "fpl":
+                check_design(r, True, settings, source)
+
+
+def study_table_steps(settings: Any, mc: MonteCarloSettings, controllers: Sequence[str]
+                      ) -> int:
+    """Tasks :func:`run_study_tables` runs (the steps it advances a progress bar).
+
+    Parameters
+    ----------
+    settings : StudySettings
+        The study's settings (its sweep speeds).
+    mc : MonteCarloSettings
+        Seeds.
+    controllers : sequence of str
+        The study's designs.
+    """
+    queue = TaskQueue()
+    add_study_tables(queue, settings, mc, controllers=controllers)
+    return len(queue)
+
+
+def add_study_tables(queue: TaskQueue, settings: Any, mc: MonteCarloSettings, *,
+                     controllers: Sequence[str], source: Mapping[str, Any] | None = None
+                     ) -> Callable[[], StudyTables]:
+    """Queue :func:`run_study_tables`'s runs on ``queue``; the same arguments.
+
+    The Monte Carlo chunks go first (the long tasks), the stationary values
+    last. Nothing runs here.
+
+    Parameters
+    ----------
+    queue : TaskQueue
+        Where the tasks go (:mod:`~suspension_ocp.studies.tasks`).
+    settings, mc, controllers, source
+        As :func:`run_study_tables`.
 
     Returns
     -------
-    list of dict
-        ``{"row", "gains", "indicator", "interval", "predicted", "equilibrium"}``
-        (``equilibrium``: the equilibrium linearisation's value where ``predicted``
-        is the statistically linearised one, else None).
+    callable
+        Called after ``queue.run()``: the :class:`StudyTables`.
     """
-    out = []
-    for row in rows:
-        d = build_row(row, ideal_force=True, speed=settings.speed,
-                      road_class=settings.road_class, source=source)
-        road = dict(roughness=settings.road_class, speed=settings.speed)
-        if row == "passive":
-            pred = band_limited_rms(quarter_car(d.spec.vehicle).linearize(), None, **road)
-        else:
-            pred = band_limited_rms(d.margin_plant, d.margin_controller.linearize(), **road)
-        cases = [("as designed", d, pred, None)]
-        if d.spec.name == "fpl":
-            # scheduled: the statistically linearised loop; held: the equilibrium's
-            sl = fpl_statistical_linearisation(d, **road)
-            cases = [("as designed", d, sl.rms, pred),
-                     ("held at the operating point", held_fuzzy_gains(d), pred, None)]
-        for gains, design, predicted, equilibrium in cases:
-            recs = [record_indicators(simulate(design.plant, design.controller, iso8608_road(
-                settings.road_class, speed=settings.speed,
-                duration=mc.run_in + settings.duration, dt=settings.road_dt, seed=seed,
-                method=settings.road_method), dt=design.dt), discard=mc.run_in)
-                for seed in mc.seeds]
-            for k in TABLE_INDICATORS:
-                q = k.removeprefix("rms_")
-                out.append({"row": row, "gains": gains, "indicator": k,
-                            "interval": rms_interval([r[k] for r in recs], mc.confidence),
-                            "predicted": predicted[q],
-                            "equilibrium": None if equilibrium is None else equilibrium[q]})
-    return out
+    source = dict(source or {})
+    rows = table_rows(controllers)
+    table = add_monte_carlo(queue, rows, settings, seeds=mc.seeds, source=source,
+                            chunk=MC_CHUNK, run_in=mc.run_in)
+    sweep_rows = [r for r in ("passive", "lqr", "fpl") if r in rows]
+    sweep = add_monte_carlo(
+        queue, sweep_rows, settings,
+        seeds=list(range(mc.first_seed, mc.first_seed + mc.sweep_seeds)),
+        speeds=[v / 3.6 for v in settings.sweep_speeds_kmh], source=source,
+        chunk=mc.sweep_seeds, run_in=mc.run_in)
+    checked = [] if settings.road_method != "spectral" else [
+        r for r in ("passive", "lqr", "fpl", "fpl-tuned", "fpl-paper", "fpl-at-lqr-force")
+        if r in rows]
+    check = add_check_records(queue, checked, settings, mc, source)
+    cases = [(h, settings.speed) for h in BUMP_HEIGHTS]
+    cases += [(0.11, v / 3.6) for v in BUMP_SPEEDS_KMH if abs(v / 3.6 - settings.speed) > 1e-9]
+    bump = [queue.add(f"bump sensitivity {ROW_LABELS.get(r, r)}", _bump_task, r, cases,
+                      settings.speed, settings, source)
+            for r in _BUMP_ROWS if r in rows]
+    stationary = {r: queue.add(f"stationary {ROW_LABELS.get(r, r)}", stationary_task, r,
+                               settings, source, "filtered-noise") for r in rows}
+    road_stationary = stationary if settings.road_method == "filtered-noise" else {
+        r: queue.add(f"stationary {ROW_LABELS.get(r, r)} on the band-limited road",
+                     stationary_task, r, settings, source, settings.road_method)
+        for r in rows}
+
+    def collect() -> StudyTables:
+        records = results(table)
+        speed_kmh = round(3.6 * settings.speed, 6)
+        summary = summarise(records, confidence=mc.confidence)[speed_kmh]
+        values = {r: p.result() for r, p in stationary.items()}
+        spec = source.get("design")
+        vehicle = spec.vehicle if spec is not None else source.get("vehicle")
+        front = acceleration_force_front(vehicle, road_class=settings.road_class,
+                                         speed=settings.speed)
+        h2 = {r: h2_least_accel(values[r], vehicle=vehicle, road_class=settings.road_class,
+                                speed=settings.speed) for r in rows if r != "passive"}
+        on_road = {r: p.result() for r, p in road_stationary.items()}
+        return StudyTables(mc, records, summary, values, results(sweep), results(bump), front,
+                           speed_kmh, h2, on_road, settings.road_method,
+                           check_rows(check, on_road, mc.confidence))
+    return collect
 
 
 def _check_markdown(tables: StudyTables) -> list[str]:

@@ -141,7 +141,10 @@ def highest_crossover(sys: LinearSystem, K: np.ndarray) -> float:
         return float(abs((K @ np.linalg.solve(1j * w * np.eye(n) - A, B)).item()))
 
     grid = np.geomspace(lo, hi, max(int(400 * np.log10(hi / lo)), 2))
-    above = np.array([mag(w) >= 1.0 for w in grid])
+    # the grid in one batched solve; the bisection below one point at a time
+    M = 1j * grid[:, None, None] * np.eye(n)[None] - A[None]
+    L = K[None] @ np.linalg.solve(M, np.broadcast_to(B.astype(complex), (grid.size,) + B.shape))
+    above = np.abs(L[:, 0, 0]) >= 1.0
     if not above.any():
         return 0.0
     k = int(np.flatnonzero(above)[-1])

@@ -208,8 +208,9 @@ def band_limited_state_covariance(system: LinearSystem, *, psd: float,
     A, E = np.asarray(system.A, float), np.asarray(system.E, float)
     f = np.geomspace(lo, hi, n_frequencies)
     p = np.exp(2j * math.pi * f * system.period) if system.is_discrete else 2j * math.pi * f
-    eye = np.eye(A.shape[0])
-    h = np.stack([np.linalg.solve(z * eye - A, E)[:, 0] for z in p])
+    # every frequency in one batched solve: (z I - A) h = E, stacked over z
+    M = p[:, None, None] * np.eye(A.shape[0])[None] - A[None]
+    h = np.linalg.solve(M, np.broadcast_to(E.astype(complex), (p.size,) + E.shape))[:, :, 0]
     integrand = np.real(h[:, :, None] * np.conj(h[:, None, :])) * (psd * f)[:, None, None]
     X = np.trapezoid(integrand, np.log(f), axis=0)
     return 0.5 * (X + X.T)
