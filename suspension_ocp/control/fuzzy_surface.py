@@ -153,6 +153,14 @@ def mamdani_surface(
     rbs = tuple(as_rule_base(rb) for rb in rule_bases)
     grid, values = surface_table(rbs, universe=universe, n_output_points=n_output_points,
                                  grid_points=grid_points)
+    return _surface(rbs, FuzzySets(universe).universe, n_output_points, len(grid), str(name))
+
+
+@functools.lru_cache(maxsize=8)
+def _surface(rbs: tuple[RuleBase, ...], universe: tuple[float, float], n_output_points: int,
+             grid_points: int, name: str) -> ca.Function:
+    """:func:`mamdani_surface`, built once per table and name (a Function is immutable)."""
+    grid, values = _table(rbs, universe, n_output_points, grid_points)
     lo, hi = float(grid[0]), float(grid[-1])
     # CasADi's layout is column-major over the grid with the outputs fastest:
     # index k + m (i + n j) for output k at node (grid[i], grid[j]).

@@ -56,6 +56,7 @@ from ..exceptions import SimulationError
 from ..metrics import decline_ratio
 from ..models.quarter_car import quarter_car
 from ..road import iso8608_road
+from ..sim.memo import memoized
 from ..sim.simulate import simulate
 from ..synthesis.covariance import closed_loop_rms, controller_rms
 from .designs import Design, build_design
@@ -750,12 +751,16 @@ def at_force_weights(row: str, *, speed: float, road_class: str,
     if key not in _AT_FORCE:
         mine, other = {"lqr-at-fpl-force": ("lqr", "fpl"),
                        "fpl-at-lqr-force": ("fpl", "lqr")}[row]
-        base = build_row(mine, ideal_force=True, speed=speed, road_class=road_class,
-                         source=source).spec.weights
-        target = stationary_indicators(other, speed=speed, road_class=road_class,
-                                       source=source)["rms_actuator_force"]
-        _AT_FORCE[key] = weights_at_force(base, target,
-                                          _force_of(mine, road_class, speed, source))
+
+        def search() -> dict[str, float]:
+            base = build_row(mine, ideal_force=True, speed=speed, road_class=road_class,
+                             source=source).spec.weights
+            target = stationary_indicators(other, speed=speed, road_class=road_class,
+                                           source=source)["rms_actuator_force"]
+            return weights_at_force(base, target, _force_of(mine, road_class, speed, source))
+        # a search over designs, kept across processes as the LQR weight search is
+        _AT_FORCE[key] = memoized("at_force_weights",
+                                  (row, float(speed), str(road_class), source), search)
     return dict(_AT_FORCE[key])
 
 
