@@ -251,3 +251,25 @@ def test_a_tampered_library_is_refused_and_a_corrupt_one_is_reported(tmp_path):
     assert out.startswith("ERR") and "delete the file" in out
     lib.unlink()
     assert run() == "OK True"  # rebuilt
+
+
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler on this machine")
+def test_the_inlined_min_and_max_give_the_virtual_machine_s_bits(tmp_path, monkeypatch):
+    # the compiled code replaces the C library's fmin/fmax by inline expressions; on
+    # every pair of special values (signed zeros, infinities, NaN, subnormals, ties)
+    # they must give what the virtual machine (the C library) gives, sign bit included
+    monkeypatch.setenv(sc.CACHE_ENV, str(tmp_path / "cache"))
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    fun = ca.Function("minmax_bits", [x, y], [ca.fmax(x, y), ca.fmin(x, y),
+                                              ca.fmax(y, x), ca.fmin(y, x)])
+    compiled = sc.compiled_function(fun, compile=True)
+    assert "fmax(x, y)" not in sc._source(fun)  # the library call is gone
+    v = [0.0, -0.0, 1.0, -1.0, np.inf, -np.inf, np.nan, 1e-310, -1e-310, 2.5, 2.5]
+    a, b = (np.array(g).ravel() for g in np.meshgrid(v, v))
+    for got, want in zip(compiled(a[None], b[None]), fun(a[None], b[None])):
+        got, want = np.array(got).ravel(), np.array(want).ravel()
+        same_nan = np.isnan(got) == np.isnan(want)
+        assert same_nan.all()
+        ok = ~np.isnan(want)
+        np.testing.assert_array_equal(got[ok], want[ok])
+        np.testing.assert_array_equal(np.signbit(got[ok]), np.signbit(want[ok]))

@@ -259,10 +259,24 @@ def _note(text: str) -> None:
     Progress("suspension_ocp").note(text)
 
 
+# CasADi's generated min and max call the C library's fmin and fmax, which the
+# compiler cannot inline (their NaN rule). These expressions give the same bits as
+# glibc's (the one the virtual machine calls too) for every pair, NaN, infinities
+# and signed zeros included (a tie returns x, a NaN the other argument; checked in
+# tests/test_compile.py), and inline: a tenth of a hydraulic FPL frame's time.
+_MIN_MAX = {
+    "return fmax(x, y);": "return (x >= y || y != y) ? x : y;",
+    "return fmin(x, y);": "return (x <= y || y != y) ? x : y;",
+}
+
+
 def _source(fun: ca.Function) -> str:
     cg = ca.CodeGenerator("suspension_ocp_generated.c", {"with_header": False})
     cg.add(fun)
-    return cg.dump()
+    source = cg.dump()
+    for call, inline in _MIN_MAX.items():
+        source = source.replace(call, inline)
+    return source
 
 
 def _key(source: str, compiler: Compiler) -> str:
