@@ -150,7 +150,24 @@ def study_design(name: str, *, vehicle: Any = None, actuator: Any = None,
     Returns
     -------
     Design
+        Built once per process for each set of arguments, then reused: a study's
+        records of one design share its compiled loop.
     """
+    key = repr((name, vehicle, actuator, design, float(speed), str(road_class),
+                bool(ideal_force), str(tire)))
+    hit = _STUDY_DESIGNS.get(key)
+    if hit is None:
+        hit = _STUDY_DESIGNS[key] = _build_study_design(
+            name, vehicle=vehicle, actuator=actuator, design=design, speed=speed,
+            road_class=road_class, ideal_force=ideal_force, tire=tire)
+    return hit
+
+
+_STUDY_DESIGNS: dict[str, Any] = {}
+
+
+def _build_study_design(name: str, *, vehicle: Any, actuator: Any, design: DesignSpec | None,
+                        speed: float, road_class: str, ideal_force: bool, tire: str) -> Any:
     kw: dict[str, Any] = dict(speed=speed, road_class=road_class, ideal_force=ideal_force,
                               tire=tire, vehicle=vehicle, actuator=actuator)
     if design is not None:
