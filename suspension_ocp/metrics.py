@@ -161,7 +161,8 @@ def suspension_metrics(
         raise SimulationError("body_accel, suspension_deflection and dynamic_tire_load "
                               "must have the same length")
     # the series are checked above; rms and peak would check each again
-    max_travel = _peak(defl)
+    travel = np.abs(defl)  # for the peak and the bump stops' engagement
+    max_travel = float(np.max(travel))
     out: dict[str, float | bool] = {
         "rms_body_accel": _rms(acc),
         "rms_suspension_deflection": _rms(defl),
@@ -173,7 +174,7 @@ def suspension_metrics(
         "travel_ok": bool(max_travel <= travel_limit),
         # >=: a unilateral tire in the air has F_dl equal to the static load exactly.
         "tire_lift_off_fraction": float(np.mean(fdl >= static_wheel_load)),
-        "bump_stop_engaged_fraction": float(np.mean(np.abs(defl) > travel_limit)),
+        "bump_stop_engaged_fraction": float(np.mean(travel > travel_limit)),
     }
     if actuator_force is not None:
         f = _series("actuator_force", actuator_force)

@@ -189,6 +189,33 @@ def test_indicator_functions_on_exact_series():
     assert comfort.crest_factor(np.zeros(10)) == 0.0
 
 
+def test_the_window_of_a_weighted_record_is_the_whole_record_weighted_then_cut():
+    """body_comfort_metrics weights only up to the last sample it evaluates: the filter
+    is causal, so the values are those of scipy's sosfilt over the whole record, cut,
+    to the bit; MTVV is the largest of the running RMS values of eq. (2)."""
+    rng = np.random.default_rng(11)
+    dt = 5e-4
+    acc = signal.lfilter([1.0], [1.0, -0.99], rng.standard_normal(16_000))
+    filt = comfort.discrete_weighting(dt)
+    whole = signal.sosfilt(np.array(filt.sos), acc)  # sosfilt wants a writable copy
+    n = int(round(comfort.RUNNING_RMS_TIME / dt))
+    t = np.arange(acc.size) * dt
+    for select in (None, slice(2000, None), slice(500, 9000), slice(3000, 14000, 3),
+                   t >= 2.5, (t >= 1.0) & (t < 6.0), (np.arange(acc.size) % 2) == 0):
+        got = comfort.body_comfort_metrics(acc, dt, select=select)
+        aw = whole[slice(None) if select is None else select]
+        a2 = aw * aw
+        windows = np.array([a2[k:k + n].sum() for k in range(0, aw.size - n + 1, 97)])
+        assert got["rms_weighted_body_accel"] == float(np.sqrt(np.mean(a2)))
+        assert got["vdv_body_accel"] == float(np.sum(a2 * a2) * dt) ** 0.25
+        assert got["crest_factor_body_accel"] == float(np.max(np.abs(aw))) / float(
+            np.sqrt(np.mean(a2)))
+        assert got["mtvv_body_accel"] == comfort.mtvv(aw, dt)
+        # eq. (2) summed window by window (every 97th): none above MTVV (the cumulative
+        # sums' rounding, about 1e-16 of the record's sum a sample, is far below 1e-9)
+        assert got["mtvv_body_accel"] >= np.sqrt(windows.max() / n) * (1 - 1e-9)
+
+
 def test_a_shock_fails_the_basic_method_with_the_closed_form_ratios():
     # 0.5 s of a 10 Hz sine (5 periods) in a 20 s record, nothing else
     dt, amp, burst, dur = 1e-3, 3.0, 0.5, 20.0

@@ -121,6 +121,19 @@ def _running_rms(aw2: np.ndarray, n: int) -> np.ndarray:
     return np.sqrt(np.maximum(csum[n:] - csum[:-n], 0.0) / n)
 
 
+def _max_running_rms(aw2: np.ndarray, n: int) -> float:
+    """``max(_running_rms(aw2, n))``, to the bit, without the series of window values.
+
+    ``sqrt(max(d, 0) / n)`` does not decrease with ``d``, so its largest value is
+    at the largest window sum ``d``; the first window's sum is ``csum[n - 1]``.
+    """
+    csum = np.cumsum(aw2)
+    top = float(csum[n - 1])
+    if csum.size > n:
+        top = max(top, float(np.max(csum[n:] - csum[:-n])))
+    return float(np.sqrt(max(top, 0.0) / n))
+
+
 def mtvv(aw: Any, dt: float, *, tau: float = RUNNING_RMS_TIME) -> float:
     """Maximum transient vibration value: the largest running RMS (eq. 4).
 
@@ -263,7 +276,7 @@ def weighted_comfort_metrics(aw: Any, dt: float) -> ComfortMetrics:
     rms = float(np.sqrt(np.mean(aw2)))
     return ComfortMetrics(
         rms=rms,
-        mtvv=float(np.max(_running_rms(aw2, _duration_check(aw, dt, RUNNING_RMS_TIME)))),
+        mtvv=_max_running_rms(aw2, _duration_check(aw, dt, RUNNING_RMS_TIME)),
         vdv=_vdv(aw2, dt),
         crest_factor=float(np.max(np.abs(aw))) / rms if rms > 0 else 0.0,
         duration=aw.size * dt,
@@ -336,7 +349,10 @@ def body_comfort_metrics(body_accel: Any, dt: float, *, select: Any = None
     except SimulationError as exc:
         return dict.fromkeys(COMFORT_METRIC_KEYS[:4], None) | {
             "comfort_note": f"ISO 2631-1 comfort not evaluated: {exc}"}
-    aw = filt.filter(acc)[slice(None) if select is None else select]
+    # The filter is causal: weighting the record up to its last selected sample gives
+    # the samples the whole record's weighting would, to the bit.
+    head, select = _weighted_span(acc.size, select)
+    aw = filt.filter(acc[:head])[select]
     m = weighted_comfort_metrics(aw, dt)
     exceeded = [
         f"{label} = {value:.3g} > {limit:g}"
@@ -358,6 +374,20 @@ def body_comfort_metrics(body_accel: Any, dt: float, *, select: Any = None
         "crest_factor_body_accel": m.crest_factor,
         "comfort_note": note,
     }
+
+
+def _weighted_span(size: int, select: Any) -> tuple[int, Any]:
+    """``(head, select)``: the samples ``[:head]`` to weight and what to pick of them."""
+    if select is None:
+        return size, slice(None)
+    if isinstance(select, slice):
+        start, stop, step = select.indices(size)
+        return (stop, slice(start, stop, step)) if step > 0 and stop > start else (size, select)
+    mask = np.asarray(select)
+    if mask.dtype == bool and mask.shape == (size,):
+        head = int(np.flatnonzero(mask)[-1]) + 1  # the duration check saw a sample
+        return head, mask[:head]
+    return size, select
 
 
 COMFORT_SCALE: tuple[tuple[float, float, str], ...] = (

@@ -418,6 +418,11 @@ def check_result(result: SimulationResult, limits: GuardLimits) -> SimulationRes
                         command_names=result.command_names, aux=result.aux,
                         aux_names=result.aux_names)
     if v is not None:
+        # The record goes with the error with its metrics computed (a result of
+        # simulate computes them on first access). A record they refuse, a NaN in a
+        # series they read, raises their SimulationError instead, as simulate did when
+        # it computed the metrics before the guard.
+        dict(result.metrics)
         raise DivergenceError(v.message(), signal=v.signal, time=v.time, cause=v.cause,
                               result=result)
     return result

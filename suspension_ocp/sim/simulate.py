@@ -35,7 +35,6 @@ and build the result with its metadata and metrics (``_metadata``,
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import warnings
@@ -528,7 +527,13 @@ def _metadata(plant: Plant, controller: Controller, road: RoadProfile, *, dt: fl
 
 def _result(plant: Plant, controller: Controller, road: _RoadOnGrid,
             signals: RecordSignals, metadata: dict[str, Any]) -> SimulationResult:
-    """The frozen result of the kept ``signals``, metrics computed by the result."""
+    """The frozen result of the kept ``signals``, its metrics computed on first access.
+
+    A Monte Carlo record reads the metrics of its window after the run-in, not
+    those of the whole run: computed lazily (``metrics=None``), the whole run's
+    cost nothing until they are read. The signals the metrics need are looked
+    up here, so a plant without them fails in ``simulate`` as it always did.
+    """
     rows = signals.rows
     arrays = (road.time[rows], signals.states, signals.outputs, signals.commands,
               signals.aux, road.height[rows])
@@ -540,9 +545,12 @@ def _result(plant: Plant, controller: Controller, road: _RoadOnGrid,
         time=time, states=X, outputs=Y, commands=U, aux=A, road_height=z,
         state_names=plant.state_names, output_names=plant.output_names,
         command_names=controller.command_names, aux_names=controller.aux_names,
-        metrics={}, metadata=metadata,
+        metrics=None, metadata=metadata,
     )
-    return dataclasses.replace(result, metrics=result.compute_metrics())
+    for name in ("body_accel", "suspension_deflection", "dynamic_tire_load"):
+        result.signal(name)  # raises as compute_metrics would, naming the signals there are
+    result.actuator_force()
+    return result
 
 
 def _plant_step_for(plant: Plant, controller: Controller, dt: float | None,
@@ -658,7 +666,8 @@ def simulate(
     -------
     SimulationResult
         With :attr:`~SimulationResult.metrics` from
-        :meth:`~SimulationResult.compute_metrics` over the whole run.
+        :meth:`~SimulationResult.compute_metrics` over the whole run, computed
+        when they are first read.
 
     Raises
     ------
