@@ -170,6 +170,60 @@ def test_hydraulic_power_equals_the_model_blends_inside_and_outside_their_bands(
     assert hydraulic_power(_Series(x, p1, p2), a) == pytest.approx(want, rel=1e-13)
 
 
+@pytest.fixture(scope="module")
+def hydraulic_record(hplant, step):
+    """3 s of class C on the hydraulic car under its force loop (spool and pressures)."""
+    from suspension_ocp.control.force_loop import force_loop
+    from suspension_ocp.studies.designs import FORCE_LOOP_GAIN
+
+    dt, period = step
+    road = iso8608_road("C", speed=10.0, duration=3.0, dt=0.005, seed=5, method="spectral")
+    return simulate(hplant, force_loop(hplant, k_p=FORCE_LOOP_GAIN, period=period), road,
+                    dt=dt)
+
+
+def _shifted(res, t_new):
+    """``res`` with one sample 5e-13 s before ``t_new``: kept by a run-in of ``t_new`` s
+    (1e-12 s of slack), outside a window that starts at ``t_new``."""
+    import dataclasses
+
+    t = res.time.copy()
+    t[int(np.argmin(np.abs(t - t_new)))] = t_new - 5e-13
+    return dataclasses.replace(res, time=t, metrics=None)
+
+
+@pytest.mark.parametrize("discard", [0.0, 1.0, "shifted"])
+def test_record_indicators_are_numpy_on_the_kept_samples(hydraulic_record, hplant, discard):
+    res = hydraulic_record
+    if discard == "shifted":
+        res, discard = _shifted(res, 1.0), 1.0
+    act = hplant.params["actuator"]
+    got = record_indicators(res, act, discard=discard)
+    keep = res.time >= discard - 1e-12
+    for key in ("body_accel", "suspension_deflection", "dynamic_tire_load", "actuator_force"):
+        x = res.signal(key)[keep]
+        assert got[f"rms_{key}"] == float(np.sqrt(np.mean(x**2))), key
+        assert got[f"peak_{key}"] == float(np.max(np.abs(x))), key
+    m = res.metrics if discard == 0 else res.compute_metrics((discard, res.time[-1] + 1.0))
+    assert got["rms_weighted_body_accel"] == m["rms_weighted_body_accel"]
+    assert got["vdv_body_accel"] == m["vdv_body_accel"]
+    assert got["hydraulic_power"] == hydraulic_power(
+        res, act, keep=keep if discard > 0 else None)
+    if discard:
+        assert keep.sum() == (res.time >= discard).sum() + (res is not hydraulic_record)
+
+
+def test_the_power_of_a_car_without_cylinder_is_zero_without_force_and_nan_with_it():
+    road = iso8608_road("C", speed=10.0, duration=3.0, dt=0.005, seed=5, method="spectral")
+    passive_car = build_design("passive")
+    res = simulate(passive_car.plant, passive_car.controller, road, dt=passive_car.dt)
+    assert not res.has_signal("spool_position") and np.all(res.signal("actuator_force") == 0)
+    assert record_indicators(res, discard=1.0)["hydraulic_power"] == 0.0
+    ideal = build_design("lqr", ideal_force=True)
+    res = simulate(ideal.plant, ideal.controller, road, dt=ideal.dt)
+    assert math.isnan(record_indicators(res, discard=1.0)["hydraulic_power"])
+
+
 def test_weights_at_force_finds_the_closed_form_scale():
     base = {"q1": 1.0, "q2": 0.0, "q3": 4.0, "q4": 0.0, "r": 1.0}
     got = weights_at_force(base, 30.0, lambda w: 10.0 * math.sqrt(w["q3"]))

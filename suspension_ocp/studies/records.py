@@ -62,36 +62,75 @@ def hydraulic_power(result: Any, actuator: Any, *, keep: Any = None) -> float:
     -------
     float
     """
-    a = actuator
-    x = np.asarray(result.signal("spool_position"), dtype=float)
-    p1 = np.asarray(result.signal("chamber_pressure_1"), dtype=float)
-    p2 = np.asarray(result.signal("chamber_pressure_2"), dtype=float)
+    rows = slice(None) if keep is None else keep
+    # the flow is evaluated sample by sample, so on the kept samples alone
+    x, p1, p2 = (np.asarray(result.signal(name), dtype=float)[rows] for name in _POWER_SIGNALS)
+    return _supply_power(np.ascontiguousarray(x), p1, p2, actuator)
+
+
+_POWER_SIGNALS = ("spool_position", "chamber_pressure_1", "chamber_pressure_2")
+
+
+def _supply_power(x: np.ndarray, p1: np.ndarray, p2: np.ndarray, a: Any) -> float:
+    """:func:`hydraulic_power` of the spool position and chamber pressures given."""
     ps, dpt = a.supply_pressure, a.orifice_transition_pressure
-    w = a.spool_underlap
-    q = a.valve_flow_constant * (_ramp(x, w) * _signed_sqrt(ps - p1, dpt)
-                                 + _ramp(-x, w) * _signed_sqrt(ps - p2, dpt))
-    return float(ps * np.mean(q if keep is None else q[keep]))
+    extend, retract = _ramps(x, a.spool_underlap)
+    extend *= _signed_sqrt(ps - p1, dpt)
+    retract *= _signed_sqrt(ps - p2, dpt)
+    extend += retract
+    extend *= a.valve_flow_constant  # q = K (ramp(x) f(p_s - p_1) + ramp(-x) f(p_s - p_2))
+    return float(ps * np.mean(extend))
 
 
 # The model's C2 blends (models/hydraulic/smoothing.py) on numpy arrays, the same
 # expressions: evaluated through CasADi DMs they cost 28 ms a 10 s record, a third of
 # the Monte Carlo's time; tests/test_monte_carlo.py checks them against the model's.
-def _ramp(x: np.ndarray, width: float) -> np.ndarray:
+# In place where an operand is not needed again: the same operations in the same
+# order (a product or sum with its operands swapped is the same number), fewer
+# temporaries.
+def _ramps(x: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """The underlap blends ``ramp(x)`` and ``ramp(-x)`` of both lands, to the bit.
+
+    They share their polynomial: ``s = -x / w`` is ``-(x / w)`` exactly, so ``s^2``
+    and the even part are the same, and ``0.5 (-x) = -(0.5 x)``.
+    """
     if width <= 0.0:
-        return np.fmax(x, 0.0)
-    s = x / width
-    s2 = s * s  # products, not powers: numpy's pow per sample costs ten products
-    inner = 0.5 * x + width * (3.0 / 16.0 + 3.0 / 8.0 * s2 - 1.0 / 16.0 * (s2 * s2))
-    return np.where(x >= width, x, np.where(x <= -width, 0.0 * x, inner))
+        return np.fmax(x, 0.0), np.fmax(-x, 0.0)
+    s2 = x / width
+    s2 *= s2  # products, not powers: numpy's pow per sample costs ten products
+    quartic = s2 * s2
+    quartic *= 1.0 / 16.0
+    even = np.multiply(s2, 3.0 / 8.0, out=s2)
+    even += 3.0 / 16.0
+    even -= quartic
+    even *= width  # w (3/16 + 3/8 s^2 - 1/16 s^4)
+    half = 0.5 * x
+    opened, shut = x >= width, x <= -width
+    extend = half + even  # inside the underlap
+    np.copyto(extend, x, where=opened)
+    np.multiply(x, 0.0, out=extend, where=shut)  # +-0, the sign the product gives
+    retract = np.subtract(even, half, out=even)
+    np.negative(x, out=retract, where=shut)
+    np.multiply(x, -0.0, out=retract, where=opened)  # 0 (-x)
+    return extend, retract
 
 
 def _signed_sqrt(dp: np.ndarray, transition: float) -> np.ndarray:
-    root_t = math.sqrt(transition)
-    s = dp / transition
-    s2 = s * s
-    inner = root_t * (45.0 * s - 18.0 * (s2 * s) + 5.0 * (s2 * s2 * s)) / 32.0
-    outer = np.sign(dp) * np.sqrt(np.fmax(np.fabs(dp), transition))
-    return np.where(np.fabs(dp) >= transition, outer, inner)
+    """``sign(dp) sqrt(|dp|)``, the odd polynomial blend where ``|dp| < transition``."""
+    magnitude = np.fabs(dp)
+    core = np.flatnonzero(magnitude < transition)  # the laminar core, a few samples
+    inner = None
+    if core.size:
+        s = dp[core] / transition
+        s2 = s * s
+        inner = math.sqrt(transition) * (45.0 * s - 18.0 * (s2 * s)
+                                         + 5.0 * (s2 * s2 * s)) / 32.0
+    out = np.fmax(magnitude, transition, out=magnitude)
+    np.sqrt(out, out=out)
+    out *= np.sign(dp)
+    if inner is not None:
+        out[core] = inner
+    return out
 
 
 def record_indicators(result: Any, actuator: Any = None, *, discard: float = 0.0
@@ -115,29 +154,45 @@ def record_indicators(result: Any, actuator: Any = None, *, discard: float = 0.0
     -------
     dict
     """
+    t = result.time
     if not (isinstance(discard, (int, float)) and not isinstance(discard, bool)
-            and 0.0 <= discard < result.time[-1]):
+            and 0.0 <= discard < t[-1]):
         raise SimulationError(f"discard must be >= 0 s and shorter than the record "
-                              f"({result.time[-1]:g} s); got {discard!r}")
-    keep = result.time >= discard - 1e-12
-    m = result.metrics if discard == 0 else result.compute_metrics(
-        window=(float(discard), float(result.time[-1]) + 1.0))
-
-    def series(name: str) -> np.ndarray:
-        return np.asarray(result.signal(name), dtype=float)[keep]
-
+                              f"({t[-1]:g} s); got {discard!r}")
+    keep = t >= discard - 1e-12
     out: dict[str, float] = {}
-    for key in ("body_accel", "suspension_deflection", "dynamic_tire_load",
-                "actuator_force"):
-        x = series(key)
+    if discard == 0:
+        m = result.metrics
+        computed: tuple[str, ...] = ("actuator_force", "body_accel", "suspension_deflection",
+                                     "dynamic_tire_load")
+    else:
+        window = (float(discard), float(t[-1]) + 1.0)
+        m = result.compute_metrics(window=window)
+        computed = ("actuator_force",)
+        if np.array_equal(keep, (t >= window[0]) & (t < window[1])):
+            # the metrics' window holds the kept samples: their RMS and peak values are
+            # the same expressions on the same samples (tests/test_monte_carlo.py)
+            for key in ("body_accel", "suspension_deflection", "dynamic_tire_load"):
+                out[f"rms_{key}"], out[f"peak_{key}"] = m[f"rms_{key}"], m[f"peak_{key}"]
+        else:  # a sample within 1e-12 s before the run-in's end: kept here, not there
+            computed += ("body_accel", "suspension_deflection", "dynamic_tire_load")
+    hydraulic = result.has_signal("spool_position") and actuator is not None
+    power = _POWER_SIGNALS if hydraulic else ()
+    # the series copied together, one pass over the record (SimulationResult.signals)
+    if discard > 0 or keep.all():
+        cols = result.signals(computed + power, keep)
+    else:  # samples before 0 s: left out of the indicators, not of the power
+        cols = result.signals(computed, keep) | result.signals(power)
+    for key in computed:
+        x = cols[key]
         out[f"rms_{key}"] = float(np.sqrt(np.mean(x * x)))
         out[f"peak_{key}"] = float(np.max(np.abs(x)))
     aw, vdv = m.get("rms_weighted_body_accel"), m.get("vdv_body_accel")
     out["rms_weighted_body_accel"] = math.nan if aw is None else float(aw)
     out["vdv_body_accel"] = math.nan if vdv is None else float(vdv)
-    if result.has_signal("spool_position") and actuator is not None:
-        keep_all = keep if discard > 0 else slice(None)
-        out["hydraulic_power"] = hydraulic_power(result, actuator, keep=keep_all)
+    if hydraulic:
+        out["hydraulic_power"] = _supply_power(*(cols[n] for n in _POWER_SIGNALS), actuator)
     else:
-        out["hydraulic_power"] = 0.0 if np.all(series("actuator_force") == 0) else math.nan
+        out["hydraulic_power"] = 0.0 if np.all(cols["actuator_force"] == 0) else math.nan
     return {k: out[k] for k in RECORD_INDICATORS}
+
