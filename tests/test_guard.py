@@ -109,6 +109,60 @@ def test_a_controller_estimate_gets_the_bound_of_the_output_it_estimates():
     assert "estimate" in v.cause
 
 
+def _brute_force(t, y, names, limits):
+    """(signal, time) of the first non-finite or out-of-bounds sample, sample by sample."""
+    bound = {"suspension_deflection": (-limits.travel, limits.travel),
+             "body_accel": (-limits.body_accel, limits.body_accel),
+             "dynamic_tire_load": (-limits.tire_load, limits.tire_load),
+             "chamber_pressure_1": limits.pressure}
+    for k in range(y.shape[0]):
+        for j, name in enumerate(names):  # non-finite first at a tie
+            if not np.isfinite(y[k, j]):
+                return name, t[k]
+        for j, name in enumerate(names):
+            low, high = bound[strip_unit(name)]
+            if y[k, j] < low or y[k, j] > high:
+                return name, t[k]
+    return None
+
+
+@pytest.mark.parametrize("change", [
+    {},
+    {("body_accel [m/s^2]", 20_000): 101.0},  # in the third slab of 8192 rows
+    {("body_accel [m/s^2]", 20_000): 101.0, ("chamber_pressure_1 [Pa]", 30): np.nan},
+    {("dynamic_tire_load [N]", 9000): -2e5, ("body_accel [m/s^2]", 100): np.nan},
+    {("suspension_deflection [m]", 16_384): np.inf, ("body_accel [m/s^2]", 16_383): 1e3},
+    {("chamber_pressure_1 [Pa]", 24_999): 1e308, ("chamber_pressure_1 [Pa]", 24_998): 1e308},
+])
+def test_a_long_record_is_judged_as_sample_by_sample(change):
+    """25 000 samples: the guard reads the record in slabs; a NaN in one column must not
+    hide a bound exceeded in another, nor a finite overflow of a sum pass for a NaN."""
+    t = np.arange(25_000) * 1e-3
+    y = np.tile([0.01, 1.0, 1e3, 1e7], (t.size, 1))
+    for (name, k), value in change.items():
+        y[k, NAMES.index(name)] = value
+    with np.errstate(over="ignore", invalid="ignore"):
+        v = first_violation(t, states=np.zeros((t.size, 0)), state_names=(), outputs=y,
+                            output_names=NAMES, limits=LIMITS)
+    want = _brute_force(t, y, NAMES, LIMITS)
+    assert (None if v is None else (v.signal, v.time)) == want
+
+
+def test_labels_in_another_order_are_checked_by_their_own_bounds():
+    """The bounded columns are found once per set of labels: another order, another set."""
+    y = _record({("body_accel [m/s^2]", 6): 101.0})
+    order = [3, 1, 0, 2]
+    names = tuple(NAMES[i] for i in order)
+    for _ in range(2):
+        assert _first(y).signal == "body_accel [m/s^2]"
+        v = first_violation(T, states=y[:, :0], state_names=(), outputs=y[:, order],
+                            output_names=names, limits=LIMITS)
+        assert v.signal == "body_accel [m/s^2]" and v.time == T[6]
+    # the same labels as aux signals are not outputs: only estimates get their bound
+    assert first_violation(T, states=y[:, :0], state_names=(), outputs=_record(),
+                           output_names=NAMES, limits=LIMITS, aux=y, aux_names=NAMES) is None
+
+
 def test_check_record_raises_one_line_and_checks_shapes():
     with pytest.raises(DivergenceError) as err:
         check_record(T, states=np.zeros((10, 0)), state_names=(),

@@ -27,6 +27,7 @@ same check on a :class:`~suspension_ocp.sim.result.SimulationResult`, which
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -226,13 +227,7 @@ def _bounds(limits: GuardLimits) -> dict[str, tuple[float, float, str]]:
 
 def _first_non_finite(kind: str, names: Sequence[str], data: np.ndarray,
                       time: np.ndarray) -> Violation | None:
-    if data.size == 0:
-        return None
-    # A sum is finite if every term is (a NaN or inf term makes it NaN or inf; only an
-    # overflow of finite terms also does, and then the exact search below decides):
-    # one pass without temporaries, a tenth of the cost of that search.
-    if np.isfinite(np.sum(data)):
-        return None
+    """The first non-finite sample of ``data``, searched sample by sample."""
     bad = ~np.isfinite(data)
     rows = bad.any(axis=1)
     if not rows.any():
@@ -243,25 +238,54 @@ def _first_non_finite(kind: str, names: Sequence[str], data: np.ndarray,
                      _NON_FINITE_CAUSE[kind])
 
 
-def _first_out_of_bounds(names: Sequence[str], data: np.ndarray, time: np.ndarray,
-                         bounds: dict[str, tuple[float, float, str]],
-                         estimates: bool = False) -> Violation | None:
-    found: list[Violation] = []
+_SLAB_ROWS = 8192
+"""Rows of a record :func:`_scan` reads at a time: 8192 rows of 18 outputs are 1.2 MB,
+which stay in a core's cache while the bounded columns are read from them."""
+
+
+def _scan(data: np.ndarray, checked: tuple[tuple[int, str], ...],
+          bounds: dict[str, tuple[float, float, str]]) -> tuple[bool, bool]:
+    """``(finite, outside)`` of a record in one pass over its rows, slab by slab.
+
+    ``finite``: every slab's sum is finite. A NaN or inf term makes a sum NaN or
+    inf; only an overflow of finite terms also does, and then the exact search
+    decides (a pass without temporaries, a tenth of the cost of that search).
+    ``outside``: a bounded column of ``checked`` has a value beyond its bounds
+    (fmin and fmax pass over NaN, as the comparisons of the search do).
+    """
+    finite, outside = True, False
+    for c0 in range(0, data.shape[0], _SLAB_ROWS):
+        slab = data[c0:c0 + _SLAB_ROWS]
+        finite = finite and bool(np.isfinite(np.sum(slab)))
+        for j, key in () if outside else checked:
+            col = np.ascontiguousarray(slab[:, j])  # the slab's column, read from cache
+            if np.fmin.reduce(col) < bounds[key][0] or np.fmax.reduce(col) > bounds[key][1]:
+                outside = True
+                break
+        if not finite and (outside or not checked):
+            break
+    return finite, outside
+
+
+@functools.lru_cache(maxsize=64)
+def _bounded_columns(names: tuple[str, ...], keys: tuple[str, ...], estimates: bool
+                     ) -> tuple[tuple[int, str], ...]:
+    """``(column, bound key)`` of the labels ``names`` that a bound of ``keys`` applies to."""
     checked = []
     for j, name in enumerate(plain_labels(names)):
         key = name.rsplit("x_hat.", 1)[1] if estimates and "x_hat." in name else (
             None if estimates else name)
-        if key in bounds:
+        if key in keys:
             checked.append((j, key))
-    if not checked:
-        return None
-    # The bounded columns at once, one pass over a contiguous copy (a column of the
-    # C-ordered record is strided); only when one is out is it searched column by column.
-    cols = [j for j, _ in checked]
-    block = data[:, cols]
-    if not ((block < np.array([bounds[k][0] for _, k in checked])).any()
-            or (block > np.array([bounds[k][1] for _, k in checked])).any()):
-        return None
+    return tuple(checked)
+
+
+def _first_out_of_bounds(names: Sequence[str], data: np.ndarray, time: np.ndarray,
+                         bounds: dict[str, tuple[float, float, str]],
+                         estimates: bool = False) -> Violation | None:
+    """The first sample of a bounded column of ``data`` beyond its bounds, searched."""
+    checked = _bounded_columns(tuple(names), tuple(bounds), estimates)
+    found: list[Violation] = []
     for j, key in checked:
         low, high, cause = bounds[key]
         col = data[:, j]
@@ -336,11 +360,20 @@ def first_violation(
               ("command", tuple(command_names),
                _as_2d("commands", [] if commands is None else commands, n, command_names)),
               ("aux", tuple(aux_names), _as_2d("aux", [] if aux is None else aux, n, aux_names))]
-    found = [v for kind, names, data in groups
-             if (v := _first_non_finite(kind, names, data, t)) is not None]
     bounds = _bounds(limits)
-    for names, data, estimates in ((groups[1][1], groups[1][2], False),
-                                   (groups[3][1], groups[3][2], True)):
+    keys = tuple(bounds)
+    # outputs by their own names, aux estimates "...x_hat.<output>" by the output's
+    checked = {"output": _bounded_columns(groups[1][1], keys, False),
+               "aux": _bounded_columns(groups[3][1], keys, True)}
+    found, outside = [], []
+    for kind, names, data in groups:
+        # one pass over the record decides; the exact searches run only on a finding
+        finite, out = _scan(data, checked.get(kind, ()), bounds)
+        if not finite and (v := _first_non_finite(kind, names, data, t)) is not None:
+            found.append(v)
+        if out:
+            outside.append((names, data, kind == "aux"))
+    for names, data, estimates in outside:  # outputs before aux, as the search always ran
         with np.errstate(invalid="ignore"):
             v = _first_out_of_bounds(names, data, t, bounds, estimates)
         if v is not None:
