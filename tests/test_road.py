@@ -148,6 +148,47 @@ def test_spectral_rms_is_band_integral():
     assert np.sqrt(np.mean(road.height**2)) == pytest.approx(expected, rel=0.08)
 
 
+def _harmonic_sum(road_class, speed, duration, dt, seed, band):
+    """The spectral road by its definition: sum_k A_k cos(2 pi n_k x + phi_k).
+
+    ``n_k = k dn`` inside the band, ``A_k = sqrt(2 G_q(n_k) dn)`` and the phases
+    uniform on [0, 2 pi) from ``default_rng(seed)``, drawn in the order of ``k``;
+    ``dn = 1 / (M dx)`` with ``M`` the power of two at least the record and at least
+    16 harmonics per lower band edge (the generator's grid, documented in it).
+    """
+    dx = speed * dt
+    t = np.arange(int(round(duration / dt)) + 1) * dt
+    m = 1 << (max(t.size, math.ceil(16 / (band[0] * dx))) - 1).bit_length()
+    dn = 1.0 / (m * dx)
+    k = np.arange(1, m // 2)
+    n = k * dn
+    n = n[(n >= band[0]) & (n <= band[1])]
+    amp = np.sqrt(2.0 * iso_psd(n, ISO_GQ[road_class]) * dn)
+    phase = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, size=n.size)
+    x = speed * t
+    return np.cos(2 * math.pi * np.outer(x, n) + phase) @ amp, n.size
+
+
+def test_spectral_roads_of_other_grids_are_their_own_sums():
+    """The harmonic grid is built once per grid: roads of another band, speed, step,
+    class or length, interleaved and repeated, are each the sum of their harmonics."""
+    cases = [("C", 10.0, 3.0, 0.005, 3, (0.011, 2.83)),
+             ("C", 10.0, 3.0, 0.005, 3, (0.02, 2.0)),   # same grid, another band
+             ("E", 10.0, 3.0, 0.005, 3, (0.011, 2.83)),  # another class
+             ("C", 20.0, 1.5, 0.0025, 4, (0.011, 2.83)),  # the same dx, another record
+             ("A", 25.0, 2.0, 0.002, 5, (0.011, 2.83))]
+    sums = {case: _harmonic_sum(*case) for case in cases}
+    for case in cases + cases[::-1]:
+        road_class, speed, duration, dt, seed, band = case
+        road = iso8608_road(road_class, speed=speed, duration=duration, dt=dt, seed=seed,
+                            method="spectral", band=band)
+        want, count = sums[case]
+        assert road.metadata["n_harmonics"] == count
+        # an FFT against a direct sum of a few thousand cosines: 1e-12 of the RMS
+        scale = np.sqrt(np.mean(want**2))
+        np.testing.assert_allclose(road.height, want, rtol=0, atol=1e-12 * scale)
+
+
 # ----------------------------------------------------------------------------- OU exactness
 def test_filtered_noise_stationary_variance_from_iso_integral():
     # The one-sided temporal PSD G_q(n0) n0^2 v / (f^2 + f0^2) integrates to

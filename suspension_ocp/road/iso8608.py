@@ -171,6 +171,35 @@ def _filtered_noise(roughness: float, speed: float, t: np.ndarray, dt: float,
     return np.concatenate(([q0], q))
 
 
+@functools.lru_cache(maxsize=16)
+def _harmonic_grid(n_fft: int, dx: float, lo: float, hi: float, roughness: float
+                   ) -> tuple[slice, np.ndarray, dict[str, Any]]:
+    """The harmonics of the band on an ``n_fft`` grid of step ``dx`` (m), built once.
+
+    Returns the rfft bins they occupy (consecutive: the grid is increasing), their
+    amplitudes scaled for :func:`numpy.fft.irfft` (read-only) and the metadata of the
+    band used. The key is every number the grid depends on, so another grid cannot
+    reuse it; the seeds of a study share it.
+    """
+    dn = 1.0 / (n_fft * dx)
+    k = np.arange(n_fft // 2 + 1)
+    n_k = k * dn
+    inside = (n_k >= lo) & (n_k <= hi) & (k > 0) & (k < n_fft // 2)
+    bins = np.flatnonzero(inside)
+    amp = np.sqrt(2.0 * iso8608_psd(n_k[inside], roughness) * dn)
+    # irfft(X)[j] = (2/M) sum_k Re(X_k e^{2 pi i k j / M}) for interior k.
+    scale = 0.5 * n_fft * amp
+    scale.setflags(write=False)
+    used = n_k[inside]
+    info = {
+        "band_used_1_m": [float(used[0]), float(used[-1])] if used.size else [],
+        "n_harmonics": int(used.size),
+        "harmonic_spacing_1_m": dn,
+    }
+    where = slice(int(bins[0]), int(bins[-1]) + 1) if bins.size else slice(0, 0)
+    return where, scale, info
+
+
 def _spectral(roughness: float, speed: float, t: np.ndarray, dt: float,
               band: tuple[float, float], rng: np.random.Generator) -> tuple[np.ndarray,
                                                                              dict[str, Any]]:
@@ -188,23 +217,12 @@ def _spectral(roughness: float, speed: float, t: np.ndarray, dt: float,
     # (the latter capped), rounded up to a power of two.
     wanted = min(math.ceil(_HARMONICS_PER_LOW_EDGE / (lo * dx)), _MAX_FFT_LENGTH)
     n_fft = 1 << (max(t.size, wanted) - 1).bit_length()
-    dn = 1.0 / (n_fft * dx)
-    k = np.arange(n_fft // 2 + 1)
-    n_k = k * dn
-    inside = (n_k >= lo) & (n_k <= hi) & (k > 0) & (k < n_fft // 2)
-    amp = np.sqrt(2.0 * iso8608_psd(n_k[inside], roughness) * dn)
-    phase = rng.uniform(0.0, 2.0 * math.pi, size=int(inside.sum()))
-    spectrum = np.zeros(k.size, dtype=complex)
-    # irfft(X)[j] = (2/M) sum_k Re(X_k e^{2 pi i k j / M}) for interior k.
-    spectrum[inside] = 0.5 * n_fft * amp * np.exp(1j * phase)
+    where, scale, info = _harmonic_grid(n_fft, dx, lo, hi, roughness)
+    phase = rng.uniform(0.0, 2.0 * math.pi, size=scale.size)
+    spectrum = np.zeros(n_fft // 2 + 1, dtype=complex)
+    spectrum[where] = scale * np.exp(1j * phase)
     q = np.fft.irfft(spectrum, n=n_fft)[: t.size]
-    used = n_k[inside]
-    info = {
-        "band_used_1_m": [float(used[0]), float(used[-1])] if used.size else [],
-        "n_harmonics": int(used.size),
-        "harmonic_spacing_1_m": dn,
-    }
-    return q, info
+    return q, dict(info, band_used_1_m=list(info["band_used_1_m"]))
 
 
 def iso8608_road(
