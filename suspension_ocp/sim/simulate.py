@@ -471,10 +471,19 @@ def _run_noise(plant: Plant, sensor_noise: Mapping[str, float] | None,
     the run was evaluated block by block.
     """
     if not sensor_noise:  # no draw: zeros in the loop's layout (a transposed copy costs 1 ms)
-        return np.zeros((n_ctrl * ticks, len(plant.output_names)))
+        return _zeros(n_ctrl * ticks, len(plant.output_names))
     block = min(BLOCK_PERIODS, n_ctrl)
     padded = math.ceil(n_ctrl / block) * block * ticks
     return _noise_matrix(plant, sensor_noise, rng, padded)[:, :n_ctrl * ticks].T
+
+
+@functools.lru_cache(maxsize=4)
+def _zeros(rows: int, cols: int) -> np.ndarray:
+    """A read-only zero array, shared by the runs of one length: the loop only reads
+    the noise, and a fresh one cost a third of a millisecond a record."""
+    out = np.zeros((rows, cols))
+    out.setflags(write=False)
+    return out
 
 
 def _failure(failed_at: int, dt: float, integrator: str) -> SimulationError:
