@@ -329,3 +329,18 @@ def test_the_run_in_is_left_out_of_every_record():
     assert rec["peak_body_accel"] == pytest.approx(float(np.max(np.abs(a))), rel=1e-12)
     with pytest.raises(SimulationError, match="run_in"):
         run_monte_carlo(["passive"], settings, seeds=[3], run_in=-1.0)
+
+
+def test_a_record_road_is_the_generator_s_road_made_once_per_process():
+    from suspension_ocp.road import iso8608_road
+    from suspension_ocp.studies.records import record_road
+
+    args = ("C", 10.0, 3.0, 0.005, 7, "spectral")
+    a = record_road(*args)
+    want = iso8608_road("C", speed=10.0, duration=3.0, dt=0.005, seed=7, method="spectral")
+    np.testing.assert_array_equal(a.height, want.height)
+    np.testing.assert_array_equal(a.time, want.time)
+    assert record_road(*args) is a  # the second record on this seed reuses it
+    other = record_road("C", 10.0, 3.0, 0.005, 8, "spectral")
+    assert other is not a and not np.array_equal(other.height, a.height)
+    assert not a.height.flags.writeable  # shared, so it must not be changed in place

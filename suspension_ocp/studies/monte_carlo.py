@@ -55,14 +55,19 @@ from ..comfort import comfort_reactions
 from ..exceptions import SimulationError
 from ..metrics import decline_ratio
 from ..models.quarter_car import quarter_car
-from ..road import iso8608_road
 from ..sim.memo import memoized
 from ..sim.simulate import simulate
 from ..synthesis.covariance import closed_loop_rms, controller_rms
 from .designs import Design, build_design
 from .fpl_statistical import fpl_statistical_linearisation
 from .fpl_tuning import tune_fpl
-from .records import RECORD_INDICATORS, TABLE_INDICATORS, hydraulic_power, record_indicators
+from .records import (
+    RECORD_INDICATORS,
+    TABLE_INDICATORS,
+    hydraulic_power,
+    record_indicators,
+    record_road,
+)
 from .stationary import band_limited_rms
 from .tasks import Pending, TaskQueue, results
 
@@ -358,9 +363,9 @@ def _chunk_task(row: str, speed: float, seeds: Sequence[int], settings: Any,
     actuator = design.spec.actuator if design.spec is not None else None
     rows = []
     for seed in seeds:
-        road = iso8608_road(settings.road_class, speed=speed,
-                            duration=run_in + settings.duration, dt=settings.road_dt,
-                            seed=int(seed), method=settings.road_method)
+        road = record_road(settings.road_class, float(speed),
+                           float(run_in + settings.duration), float(settings.road_dt),
+                           int(seed), settings.road_method)
         res = simulate(design.plant, design.controller, road, dt=design.dt)
         rows.append({"row": row, "speed_kmh": round(speed * 3.6, 6), "seed": int(seed),
                      **record_indicators(res, actuator, discard=run_in)})

@@ -8,14 +8,17 @@ variance).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
 import numpy as np
 
 from ..exceptions import SimulationError
+from ..road import iso8608_road
 
-__all__ = ["TABLE_INDICATORS", "RECORD_INDICATORS", "hydraulic_power", "record_indicators"]
+__all__ = ["TABLE_INDICATORS", "RECORD_INDICATORS", "hydraulic_power", "record_indicators",
+           "record_road"]
 
 TABLE_INDICATORS = ("rms_body_accel", "rms_suspension_deflection", "rms_dynamic_tire_load")
 """The three indicators of Table 5."""
@@ -196,3 +199,35 @@ def record_indicators(result: Any, actuator: Any = None, *, discard: float = 0.0
         out["hydraulic_power"] = 0.0 if np.all(cols["actuator_force"] == 0) else math.nan
     return {k: out[k] for k in RECORD_INDICATORS}
 
+
+@functools.lru_cache(maxsize=512)
+def record_road(road_class: str, speed: float, duration: float, dt: float, seed: int,
+                method: str) -> Any:
+    """The random road of one Monte Carlo record, generated once per process.
+
+    Every row of a table runs on the same seeds, so a worker meets each road
+    several times; the profile is immutable (read-only arrays) and the studies
+    do not change its metadata.
+
+    Parameters
+    ----------
+    road_class : str
+        ISO 8608 class.
+    speed : float
+        Vehicle speed (m/s).
+    duration : float
+        Record length (s), the run-in included.
+    dt : float
+        Road step (s).
+    seed : int
+        Road seed.
+    method : str
+        ``"spectral"`` or ``"filtered-noise"``.
+
+    Returns
+    -------
+    RoadProfile
+        :func:`~suspension_ocp.road.iso8608_road` of these arguments.
+    """
+    return iso8608_road(road_class, speed=speed, duration=duration, dt=dt, seed=seed,
+                        method=method)

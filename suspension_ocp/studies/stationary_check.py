@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from ..road import iso8608_road
 from ..sim.simulate import simulate
 from .monte_carlo import (
     ROW_LABELS,
@@ -29,6 +28,7 @@ from .monte_carlo import (
     stationary_indicators,
     t_interval,
 )
+from .records import record_road
 from .stationary import held_fuzzy_gains
 from .tasks import Pending, TaskQueue, results
 
@@ -162,9 +162,9 @@ def _check_task(row: str, held: bool, seeds: Sequence[int], settings: Any,
     design = check_design(row, held, settings, source)
     out = []
     for seed in seeds:
-        road = iso8608_road(settings.road_class, speed=settings.speed,
-                            duration=mc.run_in + settings.duration, dt=settings.road_dt,
-                            seed=int(seed), method=settings.road_method)
+        road = record_road(settings.road_class, float(settings.speed),
+                           float(mc.run_in + settings.duration), float(settings.road_dt),
+                           int(seed), settings.road_method)
         rec = record_indicators(simulate(design.plant, design.controller, road, dt=design.dt),
                                 discard=mc.run_in)
         out.append({k: rec[k] for k in TABLE_INDICATORS})
