@@ -46,19 +46,15 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import datetime  # noqa: E402
-import platform  # noqa: E402
 import statistics  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Sequence  # noqa: E402
-from pathlib import Path  # noqa: E402
 
-import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
-import scipy  # noqa: E402
 
-import suspension_ocp  # noqa: E402
+# the benchmarks' shared description of the machine (this folder is on sys.path when run)
+from closed_loop import machine  # noqa: E402
+
 from suspension_ocp.road import iso8608_road  # noqa: E402
 from suspension_ocp.sim.simulate import simulate  # noqa: E402
 from suspension_ocp.studies.monte_carlo import build_row  # noqa: E402
@@ -69,27 +65,6 @@ ROWS = {"fpl": ("fpl", False), "lqr": ("lqr", False), "passive": ("passive", Fal
 """Rows measured: name -> (study row, ideal-force car)."""
 RUN_IN = 2.0  # s: the study's run-in (MonteCarloSettings.run_in)
 WARM_UP = 2  # records left out of the medians
-
-
-def machine() -> list[str]:
-    """Lines describing this machine and the software measured."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",) * 3
-    return [
-        f"date {datetime.datetime.now().isoformat(timespec='minutes')}",
-        f"cpu {cpu}, {os.cpu_count()} logical cores, load average "
-        f"{' '.join(f'{v:.2f}' for v in load)} at start",
-        f"python {platform.python_version()}, casadi {ca.__version__}, numpy {np.__version__}, "
-        f"scipy {scipy.__version__}, suspension_ocp from {Path(suspension_ocp.__file__).parent}",
-        f"command {' '.join([Path(sys.executable).name, *sys.argv])}",
-    ]
 
 
 PARTS = ("check_memory", "_sample_road", "_run_noise", "_metadata", "_result",
