@@ -414,7 +414,8 @@ def run_paper_study(
     bar = Progress("study", len(queue), enabled=progress)
     if jobs > 1:
         # Build each design once here: workers forked from this process inherit the
-        # cached LQR weight search and fuzzy surface instead of each redoing them.
+        # designs (study_design and build_row keep one per process) instead of each
+        # building them.
         for name in names:
             study_design(name, speed=settings.speed, road_class=settings.road_class, **source)
         build_study_rows(settings, names, source)

@@ -60,7 +60,7 @@ from .tasks import TaskQueue, results
 
 __all__ = ["TABLE_ROWS", "BUMP_HEIGHTS", "BUMP_SPEEDS_KMH", "StudyTables",
            "run_study_tables", "add_study_tables", "build_study_rows", "write_study_tables",
-           "table_rows", "sweep_means", "study_table_steps", "MC_CHUNK", "readme_findings",
+           "table_rows", "sweep_means", "MC_CHUNK", "readme_findings",
            "stationary_check", "rms_interval"]
 
 MC_CHUNK = 16
@@ -185,7 +185,7 @@ def run_study_tables(settings: Any, mc: MonteCarloSettings, *, controllers: Sequ
     executor : concurrent.futures.Executor, optional
         Runs the simulations (the study's process pool); default here.
     progress : Progress, optional
-        Advanced per task (:func:`study_table_steps` of them).
+        Advanced once per task (``len(queue)`` of :func:`add_study_tables`).
 
     Returns
     -------
@@ -223,24 +223,6 @@ def build_study_rows(settings: Any, controllers: Sequence[str],
             if ideal and settings.road_method == "spectral" and d.spec is not None \
                     and d.spec.name == "fpl":
                 check_design(r, True, settings, source)
-
-
-def study_table_steps(settings: Any, mc: MonteCarloSettings, controllers: Sequence[str]
-                      ) -> int:
-    """Tasks :func:`run_study_tables` runs (the steps it advances a progress bar).
-
-    Parameters
-    ----------
-    settings : StudySettings
-        The study's settings (its sweep speeds).
-    mc : MonteCarloSettings
-        Seeds.
-    controllers : sequence of str
-        The study's designs.
-    """
-    queue = TaskQueue()
-    add_study_tables(queue, settings, mc, controllers=controllers)
-    return len(queue)
 
 
 def add_study_tables(queue: TaskQueue, settings: Any, mc: MonteCarloSettings, *,
