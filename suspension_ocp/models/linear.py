@@ -33,10 +33,35 @@ from ..exceptions import SuspensionOCPError
 from ..labels import label_index, plain_labels
 from ..validation import check_number
 
-__all__ = ["LinearSystem", "DISCRETIZATION_METHODS"]
+__all__ = ["LinearSystem", "DISCRETIZATION_METHODS", "resolvent"]
 
 DISCRETIZATION_METHODS = ("zoh",)
 """Methods of :meth:`LinearSystem.discretize`: ``"zoh"``, inputs held over the period."""
+
+
+def resolvent(A: Any, B: Any, points: Any) -> np.ndarray:
+    """``(p I - A)^-1 B`` at every point ``p``, one batched solve.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, m)
+        Input (or disturbance) columns.
+    points : array_like, shape (k,)
+        Complex points: ``j omega`` for a continuous system, ``exp(j omega T)``
+        for a sampled one.
+
+    Returns
+    -------
+    ndarray, shape (k, n, m)
+        Complex.
+    """
+    A = np.asarray(A)
+    B = np.asarray(B)
+    p = np.asarray(points).ravel()
+    M = p[:, None, None] * np.eye(A.shape[0])[None] - A[None]
+    return np.linalg.solve(M, np.broadcast_to(B, (p.size,) + B.shape))
 
 
 def _control_names(labels: Sequence[str]) -> list[str]:

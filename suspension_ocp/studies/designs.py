@@ -54,7 +54,7 @@ from ..control.state_feedback import lqg, state_feedback
 from ..exceptions import ControllerError, InfeasibleDesignError, ParameterError
 from ..models.hydraulic.params import ActuatorParams
 from ..models.hydraulic.sizing import check_actuator, size_actuator
-from ..models.linear import LinearSystem
+from ..models.linear import LinearSystem, resolvent
 from ..models.plant import Plant
 from ..models.quarter_car import check_tire, quarter_car
 from ..params import VehicleParams
@@ -267,9 +267,7 @@ class Design:
             points = np.exp(1j * w * sys.period)
         else:
             points = 1j * w
-        M = points[:, None, None] * np.eye(sys.n_states)[None] - np.asarray(sys.A)[None]
-        x = np.linalg.solve(M, np.broadcast_to(np.asarray(sys.E, complex)[:, :1],
-                                               (w.size, sys.n_states, 1)))[:, :, 0]
+        x = resolvent(sys.A, np.asarray(sys.E)[:, :1], points)[:, :, 0]
         out = (x @ np.asarray(sys.C).T).T + np.asarray(sys.F)[:, :1]
         if road_input == "height":
             out = out * (1j * w)[None, :]

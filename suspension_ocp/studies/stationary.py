@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import SimulationError
-from ..models.linear import LinearSystem
+from ..models.linear import LinearSystem, resolvent
 from ..road import ISO8608_BAND
 from ..synthesis.closed_loop import discrete_closed_loop, road_input_form
 from ..synthesis.covariance import QUANTITIES, road_velocity_psd
@@ -105,10 +105,7 @@ def band_limited_rms(plant: LinearSystem, controller: LinearSystem | None, *,
         A, E, C, F = (np.asarray(m) for m in (cl.A, cl.E, cl.C, cl.F))
         points = np.exp(2j * math.pi * f * cl.period)
         names = list(cl.output_names)
-    # every frequency in one batched solve: (p I - A) x = E, stacked over p
-    M = points[:, None, None] * np.eye(A.shape[0])[None] - A[None]
-    X = np.linalg.solve(M, np.broadcast_to(E.astype(complex), (points.size,) + E.shape))
-    H = (C[None] @ X + F[None])[:, :, 0]
+    H = (C[None] @ resolvent(A, E, points) + F[None])[:, :, 0]
     # trapezoid in ln f: the resonances are resolved at every octave alike
     var = np.trapezoid(np.abs(H) ** 2 * s0 * f[:, None], np.log(f), axis=0)
     out = {}

@@ -58,7 +58,7 @@ import scipy.integrate
 from ..comfort import weighting_response
 from ..exceptions import SuspensionOCPError
 from ..labels import ROAD_HEIGHT, ROAD_VELOCITY, label_index, strip_unit, unit_of
-from ..models.linear import LinearSystem
+from ..models.linear import LinearSystem, resolvent
 from ..params import VehicleParams
 from ..road import iso8608_psd, road_roughness
 from ..validation import check_number
@@ -195,8 +195,7 @@ def _evaluate(sys: LinearSystem, C: np.ndarray, b: np.ndarray, f: np.ndarray,
     s = 1j * w if sys.period is None else np.exp(1j * w * sys.period)
     if n == 0:
         return np.repeat(f[:, None].astype(complex), w.size, axis=1)
-    M = s[:, None, None] * np.eye(n)[None] - np.asarray(sys.A)[None]
-    x = np.linalg.solve(M, np.broadcast_to(b.astype(complex), (w.size, n))[..., None])[..., 0]
+    x = resolvent(sys.A, b.reshape(n, 1), s)[..., 0]
     return (x @ np.asarray(C).T).T + f[:, None]
 
 

@@ -45,7 +45,7 @@ import numpy as np
 import scipy.optimize as sopt
 
 from ..exceptions import ControllerError, SuspensionOCPError
-from ..models.linear import LinearSystem
+from ..models.linear import LinearSystem, resolvent
 from ..validation import check_int
 from .closed_loop import as_linear_controller, discrete_closed_loop, held_over, lifted_plant
 from .margins import Margins
@@ -188,9 +188,7 @@ class _Uniform:
 
     def response(self, w: np.ndarray) -> np.ndarray:
         z = np.exp(1j * w * self.T)
-        n = self.A.shape[0]
-        M = z[:, None, None] * np.eye(n)[None] - self.A[None]
-        X = np.linalg.solve(M, np.broadcast_to(self.B, (w.size,) + self.B.shape))
+        X = resolvent(self.A, self.B, z)
         return self.C[None] @ X + self.D[None]
 
 

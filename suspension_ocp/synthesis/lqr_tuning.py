@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..exceptions import InfeasibleDesignError, SuspensionOCPError, SynthesisError
-from ..models.linear import LinearSystem
+from ..models.linear import LinearSystem, resolvent
 from ..validation import check_number
 from .covariance import channel_rms, quantity_channels, road_velocity_psd, stationary_covariance
 from .h2 import RMSBounds, design_setup, resolve_bounds
@@ -132,18 +132,16 @@ def highest_crossover(sys: LinearSystem, K: np.ndarray) -> float:
     """
     A, B = np.asarray(sys.A), np.asarray(sys.B)
     K = np.asarray(K, dtype=float).reshape(1, -1)
-    n = A.shape[0]
     eig = np.abs(np.linalg.eigvals(A))
     lo = 1e-2 * max(float(eig[eig > 0].min()) if np.any(eig > 0) else 1.0, 1e-6)
     hi = 10.0 * max(float(np.abs(K @ B).item()), float(eig.max()), lo)
 
     def mag(w: float) -> float:
-        return float(abs((K @ np.linalg.solve(1j * w * np.eye(n) - A, B)).item()))
+        return float(abs((K @ resolvent(A, B, [1j * w])[0]).item()))
 
     grid = np.geomspace(lo, hi, max(int(400 * np.log10(hi / lo)), 2))
     # the grid in one batched solve; the bisection below one point at a time
-    M = 1j * grid[:, None, None] * np.eye(n)[None] - A[None]
-    L = K[None] @ np.linalg.solve(M, np.broadcast_to(B.astype(complex), (grid.size,) + B.shape))
+    L = K[None] @ resolvent(A, B, 1j * grid)
     above = np.abs(L[:, 0, 0]) >= 1.0
     if not above.any():
         return 0.0

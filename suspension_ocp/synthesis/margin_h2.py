@@ -48,7 +48,7 @@ import scipy.linalg as sla
 import scipy.optimize as sopt
 
 from ..exceptions import InfeasibleDesignError, SuspensionOCPError
-from ..models.linear import LinearSystem
+from ..models.linear import LinearSystem, resolvent
 from ..road import road_roughness
 from ..validation import check_number
 from .covariance import QUANTITIES, QUANTITY_UNITS, road_velocity_psd, sampled_closed_loop_rms
@@ -88,10 +88,8 @@ class _Plant:
     def set_grid(self, w: np.ndarray, delay: float) -> None:
         lp = self.loop
         w = np.unique(w)
-        n = lp.A.shape[0]
         s = 1j * w if lp.period is None else np.exp(1j * w * lp.period)
-        M = s[:, None, None] * np.eye(n)[None] - lp.A[None]
-        self.v = np.linalg.solve(M, np.broadcast_to(lp.B, (w.size, n, 1)))[:, :, 0]
+        self.v = resolvent(lp.A, lp.B, s)[:, :, 0]
         self.w = w
         self.wd = delay_weight_gain(delay, w, lp.period) if delay > 0 else np.zeros(w.size)
 

@@ -61,7 +61,7 @@ import numpy as np
 import scipy.optimize as sopt
 
 from ..exceptions import ControllerError, SuspensionOCPError
-from ..models.linear import LinearSystem
+from ..models.linear import LinearSystem, resolvent
 from ..params import VehicleParams
 from ..validation import check_number
 from .closed_loop import loop_transfer
@@ -187,8 +187,7 @@ class _Loop:
         n = self.A.shape[0]
         if n == 0:
             return np.full(w.shape, self.D, dtype=complex)
-        M = s[:, None, None] * np.eye(n)[None] - self.A[None]
-        x = np.linalg.solve(M, np.broadcast_to(self.B, (w.size, n, 1)))
+        x = resolvent(self.A, self.B, s)
         return (self.C[None] @ x)[:, 0, 0] + self.D
 
     def closed_loop(self) -> np.ndarray:

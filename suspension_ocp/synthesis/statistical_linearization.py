@@ -42,7 +42,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..exceptions import SynthesisError
-from ..models.linear import LinearSystem
+from ..models.linear import LinearSystem, resolvent
 
 __all__ = ["DEFAULT_HERMITE_POINTS", "gauss_hermite_expectation", "equivalent_gain",
            "band_limited_state_covariance", "EquivalentGainFixedPoint",
@@ -208,9 +208,7 @@ def band_limited_state_covariance(system: LinearSystem, *, psd: float,
     A, E = np.asarray(system.A, float), np.asarray(system.E, float)
     f = np.geomspace(lo, hi, n_frequencies)
     p = np.exp(2j * math.pi * f * system.period) if system.is_discrete else 2j * math.pi * f
-    # every frequency in one batched solve: (z I - A) h = E, stacked over z
-    M = p[:, None, None] * np.eye(A.shape[0])[None] - A[None]
-    h = np.linalg.solve(M, np.broadcast_to(E.astype(complex), (p.size,) + E.shape))[:, :, 0]
+    h = resolvent(A, E, p)[:, :, 0]
     integrand = np.real(h[:, :, None] * np.conj(h[:, None, :])) * (psd * f)[:, None, None]
     X = np.trapezoid(integrand, np.log(f), axis=0)
     return 0.5 * (X + X.T)
